@@ -132,3 +132,28 @@ def test_written_scene_loads_in_mujoco(tmp_path):
     path.write_text(xml)
     m = mujoco.MjModel.from_xml_path(str(path))
     assert m.nkey == 1 and m.nu == 18 and m.nsensor == 4
+
+
+def test_machine_and_serving_spot_follow_the_config_and_the_footprint_covers_the_machine():
+    from lattebot.task.scenario import MACHINE_FOOTPRINT
+
+    c = scene.SceneConfig(visual_meshes="coarse", machine=scene.Placement(0.55, -0.30, math.pi / 2),
+                          serving=scene.Placement(0.45, 0.05))
+    cell = scene.Workcell.build(c)
+    m, d = cell.model, cell.data
+    assert np.allclose(cell.body_position("espresso_machine"), [0.55, -0.30, 0.0])
+    assert np.allclose(cell.body_position("serving_spot"), [0.45, 0.05, 0.0])
+    assert np.allclose(cell.site_position("serving_spot"), [0.45, 0.05, 0.003])
+    # Turned a quarter turn left, the machine's front (-x in its frame) faces -y: spout at y - 0.10.
+    assert np.allclose(cell.site_position("espresso_spout"), [0.55, -0.40, 0.164], atol=1e-9)
+    # Every machine geom lies inside a footprint box (machine frame, xy).
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "espresso_machine")
+    for g in np.flatnonzero(m.geom_bodyid == b):
+        x, y = m.geom_pos[g][:2]
+        hx, hy = m.geom_size[g][:2] if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else [m.geom_size[g][0]] * 2
+        assert any(x0 <= x - hx and x + hx <= x1 and y0 <= y - hy and y + hy <= y1
+                   for x0, x1, y0, y1 in MACHINE_FOOTPRINT), mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+    with pytest.raises(InputError, match="espresso machine"):
+        scene.SceneConfig(machine=scene.Placement(0.9, 0.0))
+    with pytest.raises(InputError, match="serving spot"):
+        scene.SceneConfig(serving=scene.Placement(0.5, float("nan")))

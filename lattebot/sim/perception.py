@@ -115,13 +115,15 @@ def random_cup_placement(rng: np.random.Generator, cell: Workcell):  # type: ign
     """A random free spot for the cup on the placeable table area ("placed at random"): clear of the
     pitcher (12 cm), the espresso machine's footprint and the table edge; random yaw."""
     from lattebot.sim.scene import PLACEABLE_X, PLACEABLE_Y, Placement
+    from lattebot.task.scenario import machine_overlap
 
     pitcher = cell.body_position("pitcher")[:2]
     for _ in range(1000):
         x, y = rng.uniform(*PLACEABLE_X), rng.uniform(*PLACEABLE_Y)
         if np.hypot(x - pitcher[0], y - pitcher[1]) < 0.12:
             continue
-        if x > 0.44 and y > 0.14:  # espresso machine and its drip tray
+        p = Placement(float(x), float(y), float(rng.uniform(-np.pi, np.pi)))
+        if machine_overlap(cell.config.machine, "cup", p) > 0:  # espresso machine and its drip tray
             continue
-        return Placement(float(x), float(y), float(rng.uniform(-np.pi, np.pi)))
+        return p
     raise LattebotError("no free spot for the cup")  # pragma: no cover

@@ -48,16 +48,22 @@ from lattebot.robot.description import (
     Model,
     load_description,
 )
-from lattebot.task.scenario import PLACEABLE_X, PLACEABLE_Y, Placement
+from lattebot.task.scenario import (
+    MACHINE_DEFAULT,
+    PLACEABLE_X,
+    PLACEABLE_Y,
+    SERVING_DEFAULT,
+    TABLE_HALF_Y,
+    TABLE_X,
+    Placement,
+)
 
 SIDES = ("left", "right")
 _S = {"left": "l", "right": "r"}
 
 #: Height of the table top in the world frame (m): the robot's base plate rests on it.
 TABLE_TOP_Z = 0.0  # the body mesh ends at world z = 0 (0.1 m below yumi_body); see docs/sim.md
-#: Table extent in the table frame (m): x from, x to, half width in y, thickness.
-TABLE_X = (-0.30, 0.80)
-TABLE_HALF_Y = 0.60
+#: Table thickness (m); its extent in the table frame (TABLE_X, TABLE_HALF_Y) is the scenario's.
 TABLE_THICKNESS = 0.04
 # Region of the table top where props may be placed (table frame, m): the scenario's, one copy.
 
@@ -91,6 +97,16 @@ class CupGeometry:
     def outer_radius(self) -> float:
         return self.inner_radius + self.wall
 
+    @property
+    def rim_outer_radius(self) -> float:
+        """Outer radius at the rim (m): what the overhead camera sees."""
+        return self.outer_radius
+
+    @property
+    def handle_offset(self) -> float:
+        """Distance (m) from the cup axis to the centre of the handle bar (the grasp, on +x)."""
+        return self.outer_radius + 0.020
+
 
 _POUR_MODEL = Pitcher()  # the latte layer's pitcher: the one geometry both layers use
 
@@ -110,6 +126,11 @@ class PitcherGeometry:
     @property
     def outer_radius(self) -> float:
         return self.inner_radius + self.wall
+
+    @property
+    def handle_offset(self) -> float:
+        """Distance (m) from the pitcher axis to the handle bar (on -x)."""
+        return self.outer_radius + 0.040
 
 
 @dataclass(frozen=True)
@@ -133,6 +154,11 @@ class SceneConfig:
     visual_meshes: Literal["fine", "coarse"] = "fine"
     cup: Placement = Placement(0.40, 0.12, 0.0)
     pitcher: Placement = Placement(0.38, -0.20, 0.0)  # handle towards the robot (-x)
+    #: The espresso machine: at yaw 0 its front (group head, spout, drip tray) faces the robot (-x);
+    #: yaw turns the whole machine about its origin.
+    machine: Placement = Placement(*MACHINE_DEFAULT)
+    #: The serving coaster (its yaw does not matter).
+    serving: Placement = Placement(*SERVING_DEFAULT)
     cup_geometry: CupGeometry = CupGeometry()
     pitcher_geometry: PitcherGeometry = PitcherGeometry()
     #: Milk in the pitcher at start (ml); None fills it so the pitcher weighs 385 g (latte.md).
@@ -162,6 +188,13 @@ class SceneConfig:
                 raise InputError(
                     f"{name} placement ({p.x:.3f}, {p.y:.3f}) m is off the placeable table area "
                     f"x {PLACEABLE_X}, y {PLACEABLE_Y}")
+        for name, what in (("machine", "espresso machine"), ("serving", "serving spot")):
+            p = getattr(self, name)
+            if not all(np.isfinite([p.x, p.y, p.yaw])):
+                raise InputError(f"{what} placement must be finite numbers")
+            if not (TABLE_X[0] <= p.x <= TABLE_X[1] and abs(p.y) <= TABLE_HALF_Y):
+                raise InputError(f"{what} placement ({p.x:.3f}, {p.y:.3f}) m is off the table "
+                                 f"x {TABLE_X}, y within +-{TABLE_HALF_Y}")
         if not 0 <= self.cup_liquid_ml <= cup_capacity_ml(self.cup_geometry):
             raise InputError(f"cup liquid must be 0..{cup_capacity_ml(self.cup_geometry):.0f} ml")
         if self.camera_width < 64 or self.camera_height < 48:
@@ -416,7 +449,7 @@ class _Builder:
         # the rim so the rim is the highest ring the camera sees.
         # The gripper closes across the handle (along the cup's y): ``handle_width`` thick that way.
         r0 = g.outer_radius
-        bar_x, top, hw = r0 + 0.020, g.height - 0.010, g.handle_width / 2
+        bar_x, top, hw = g.handle_offset, g.height - 0.010, g.handle_width / 2
         _sub(body, "geom", name="cup_handle_bar", type="box", class_="prop", density=str(g.density),
              pos=[bar_x, 0, top - 0.020], size=[0.004, hw, 0.020], rgba=white)
         for k, z in (("top", top - 0.003), ("low", top - 0.037)):
@@ -440,7 +473,7 @@ class _Builder:
         # Handle on -x: a steel strip 14 mm wide, 3 mm thick, 60 mm tall, 40 mm out, two arms. The
         # gripper base hangs 21 mm above the TCP and 35 mm to each side, so the grasp point (site
         # ``pitcher_handle``) is 12 mm above the bar's centre and far enough out to clear the rim.
-        bar_x, zc = -(r0 + 0.040), g.height - 0.040
+        bar_x, zc = -g.handle_offset, g.height - 0.040
         _sub(body, "geom", name="pitcher_handle_bar", type="box", class_="prop", density=str(g.density),
              pos=[bar_x, 0, zc], size=[0.0015, 0.007, 0.030], rgba=steel)
         for k, z in (("top", zc + 0.028), ("low", zc - 0.028)):
@@ -449,9 +482,16 @@ class _Builder:
         _sub(body, "site", name="pitcher_handle", pos=[bar_x, 0, zc + 0.012], size="0.004", group="4")
         self.liquid(body, "pitcher", g.inner_radius, g.bottom, "0.97 0.96 0.93 1")
 
+    def placed(self, world: ET.Element, name: str, p: Placement) -> ET.Element:
+        """A static body on the table top at placement p (quat only when turned)."""
+        if p.yaw == 0.0:
+            return _sub(world, "body", name=name, pos=[p.x, p.y, TABLE_TOP_Z])
+        return _sub(world, "body", name=name, pos=[p.x, p.y, TABLE_TOP_Z], quat=_yaw_quat(p.yaw))
+
     def espresso_machine(self, world: ET.Element) -> None:
-        """A static machine on the robot's left, its front facing the robot (-x)."""
-        body = _sub(world, "body", name="espresso_machine", pos=[0.62, 0.30, TABLE_TOP_Z])
+        """A static machine (at ``SceneConfig.machine``), its front facing -x in its own frame: the
+        robot at yaw 0. Its footprint is the scenario's ``MACHINE_FOOTPRINT``."""
+        body = self.placed(world, "espresso_machine", self.c.machine)
         red, dark, metal = "0.6 0.08 0.06 1", "0.12 0.12 0.12 1", "0.7 0.7 0.72 1"
         _sub(body, "geom", name="machine_housing", type="box", class_="env", pos=[0.04, 0, 0.17],
              size="0.09 0.11 0.17", rgba=red)
@@ -468,7 +508,8 @@ class _Builder:
         _sub(body, "site", name="espresso_spout", pos=[-0.10, 0, 0.164], size="0.004", group="4")
 
     def serving_spot(self, world: ET.Element) -> None:
-        body = _sub(world, "body", name="serving_spot", pos=[0.50, -0.02, TABLE_TOP_Z])
+        """The serving coaster at ``SceneConfig.serving``."""
+        body = self.placed(world, "serving_spot", self.c.serving)
         _sub(body, "geom", name="serving_coaster", type="cylinder", class_="env", pos=[0, 0, 0.0015],
              size="0.055 0.0015", rgba="0.15 0.35 0.2 1")
         _sub(body, "site", name="serving_spot", pos=[0, 0, 0.003], size="0.004", group="4")

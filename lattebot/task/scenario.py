@@ -21,6 +21,23 @@ PATTERNS = ("heart", "tulip", "rosetta")
 #: Where props may stand on the table (table frame, m): x range, y range. The workcell uses these too.
 PLACEABLE_X = (0.28, 0.62)
 PLACEABLE_Y = (-0.40, 0.40)
+#: The table top (table frame, m): x from, x to, and half its width in y. The workcell uses these too.
+TABLE_X = (-0.30, 0.80)
+TABLE_HALF_Y = 0.60
+#: The espresso machine's footprint on the table, in its own frame (m, front facing -x at yaw 0):
+#: boxes (x from, x to, y from, y to): the housing (0.18 x 0.22 m) with a 1 cm margin, then the drip
+#: tray, which reaches 0.16 m in front of the origin (the group head above it is no wider).
+MACHINE_FOOTPRINT = ((-0.06, 0.14, -0.12, 0.12), (-0.16, -0.04, -0.09, 0.09))
+#: Default placements (table frame): the espresso machine (front towards the robot) and the serving coaster.
+MACHINE_DEFAULT = (0.62, 0.30, 0.0)
+SERVING_DEFAULT = (0.50, -0.02)
+#: The serving spot must be at least this far (m) from the pitcher, centre to centre.
+SERVING_PITCHER_MIN = 0.10
+#: Cup and pitcher must be at least this far apart (m), centre to centre.
+CUP_PITCHER_MIN = 0.12
+#: Where a random cup is drawn from (table frame, m), before checking it is clear of machine and pitcher.
+RANDOM_CUP_X = (0.32, 0.48)
+RANDOM_CUP_Y = (0.05, 0.20)
 #: Height (m above the table top) at which each prop is grasped from above: the cup by its handle,
 #: the pitcher by its handle. Used for the reachability check.
 GRASP_HEIGHT = {"cup": 0.04, "pitcher": 0.08}
@@ -65,11 +82,15 @@ class Scenario:
     seed: int = 0
     faults: Faults = field(default_factory=Faults)
     source: str = "<defaults>"
+    machine: Placement = Placement(*MACHINE_DEFAULT)
+    serving: Placement = Placement(*SERVING_DEFAULT)
 
 
-_TOP = {"pattern", "speed", "espresso_ml", "milk_ml", "cup", "pitcher", "faults"}
+_TOP = {"pattern", "speed", "espresso_ml", "milk_ml", "cup", "pitcher", "espresso_machine", "serving_spot", "faults"}
 _CUP = {"position", "yaw", "seed"}
 _PITCHER = {"position", "yaw"}
+_MACHINE = {"position", "yaw"}
+_SERVING = {"position"}
 _FAULTS = {"cup_offset", "cup_friction", "ft_bias", "pitcher_missing"}
 
 
@@ -93,15 +114,83 @@ def _unknown(table: dict, allowed: set[str], where: str) -> None:
         raise ScenarioError(f"unknown key(s) in {where}: {', '.join(extra)}; allowed: {', '.join(sorted(allowed))}")
 
 
-def _position(value: object, where: str) -> tuple[float, float]:
+def _position(value: object, where: str, area: str = "props") -> tuple[float, float]:
+    """[x, y] (m, table frame) inside the placeable area (``area="props"``) or on the table top
+    (``area="table"``)."""
     if (not isinstance(value, list) or len(value) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in value)):
         raise ScenarioError(f"{where} must be [x, y] in metres (table frame), got {value!r}")
     x, y = float(value[0]), float(value[1])
-    if not (PLACEABLE_X[0] <= x <= PLACEABLE_X[1] and PLACEABLE_Y[0] <= y <= PLACEABLE_Y[1]):
+    if area == "table":
+        if not (TABLE_X[0] <= x <= TABLE_X[1] and abs(y) <= TABLE_HALF_Y):
+            raise ScenarioError(f"{where} = [{x}, {y}] is off the table: x {TABLE_X[0]} .. {TABLE_X[1]}, "
+                                f"y {-TABLE_HALF_Y} .. {TABLE_HALF_Y} m")
+    elif not (PLACEABLE_X[0] <= x <= PLACEABLE_X[1] and PLACEABLE_Y[0] <= y <= PLACEABLE_Y[1]):
         raise ScenarioError(f"{where} = [{x}, {y}] is off the table area where props can stand: "
                             f"x {PLACEABLE_X[0]} .. {PLACEABLE_X[1]}, y {PLACEABLE_Y[0]} .. {PLACEABLE_Y[1]} m")
     return x, y
+
+
+def _machine_frame(machine: Placement, xy: np.ndarray) -> np.ndarray:
+    """Table-frame points (..., 2) -> the espresso machine's frame."""
+    c, s = np.cos(machine.yaw), np.sin(machine.yaw)
+    d = np.asarray(xy, dtype=float) - [machine.x, machine.y]
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def machine_corners(machine: Placement) -> np.ndarray:
+    """Corners (k, 4, 2) of the machine's footprint boxes in the table frame (m)."""
+    c, s = np.cos(machine.yaw), np.sin(machine.yaw)
+    R = np.array([[c, -s], [s, c]])
+    boxes = [[(x0, y0), (x1, y0), (x1, y1), (x0, y1)] for x0, x1, y0, y1 in MACHINE_FOOTPRINT]
+    return np.asarray(boxes) @ R.T + [machine.x, machine.y]
+
+
+def machine_distance(machine: Placement, xy: np.ndarray) -> np.ndarray:
+    """Distance (m) from table-frame points (..., 2) to the machine's footprint (0 inside it)."""
+    p = _machine_frame(machine, xy)
+    out = np.full(p.shape[:-1], np.inf)
+    for x0, x1, y0, y1 in MACHINE_FOOTPRINT:
+        dx = np.maximum(np.maximum(x0 - p[..., 0], p[..., 0] - x1), 0.0)
+        dy = np.maximum(np.maximum(y0 - p[..., 1], p[..., 1] - y1), 0.0)
+        out = np.minimum(out, np.hypot(dx, dy))
+    return out
+
+
+def prop_circles(prop: str, placement: Placement) -> list[tuple[float, float, float]]:
+    """What a prop covers on the table, as circles (x, y, radius) in the table frame (m): its body and
+    its handle, from the workcell's geometry (the handle points along the prop's yaw: +x for the cup,
+    -x for the pitcher)."""
+    from lattebot.sim.scene import CupGeometry, PitcherGeometry  # the workcell's geometry, one copy
+
+    if prop == "cup":
+        g = CupGeometry()
+        body, arm, reach = g.rim_outer_radius, g.handle_offset, 0.006
+    else:
+        p = PitcherGeometry()
+        body, arm, reach = p.outer_radius, -p.handle_offset, 0.008
+    c, s = np.cos(placement.yaw), np.sin(placement.yaw)
+    return [(placement.x, placement.y, body), (placement.x + arm * c, placement.y + arm * s, reach)]
+
+
+def machine_overlap(machine: Placement, prop: str, placement: Placement) -> float:
+    """How far (m) the prop reaches into the machine's footprint (<= 0: clear)."""
+    return max(r - float(machine_distance(machine, np.array([x, y]))) for x, y, r in prop_circles(prop, placement))
+
+
+def _random_cup(rng: np.random.Generator, yaw: float, pitcher: Placement, machine: Placement) -> tuple[float, float]:
+    """A random cup spot (its handle at ``yaw``) in the reachable-looking region, clear of the machine
+    and the pitcher."""
+    for _ in range(1000):
+        x, y = float(rng.uniform(*RANDOM_CUP_X)), float(rng.uniform(*RANDOM_CUP_Y))
+        if np.hypot(x - pitcher.x, y - pitcher.y) < CUP_PITCHER_MIN:
+            continue
+        if machine_overlap(machine, "cup", Placement(x, y, yaw)) > 0:
+            continue
+        return x, y
+    raise ScenarioError(f"no spot for a random cup in x {RANDOM_CUP_X[0]} .. {RANDOM_CUP_X[1]}, "
+                        f"y {RANDOM_CUP_Y[0]} .. {RANDOM_CUP_Y[1]} m is clear of the espresso machine and "
+                        f"{CUP_PITCHER_MIN * 100:.0f} cm from the pitcher; move them or give the cup a position")
 
 
 def parse_scenario(text: str, source: str = "<string>") -> Scenario:
@@ -122,29 +211,55 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     if espresso + milk > 240.0:
         raise ScenarioError(f"espresso_ml + milk_ml = {espresso + milk:.0f} ml overflows the 240 ml cup")
     tables = {}
-    for name, allowed in (("cup", _CUP), ("pitcher", _PITCHER), ("faults", _FAULTS)):
+    for name, allowed in (("cup", _CUP), ("pitcher", _PITCHER), ("espresso_machine", _MACHINE),
+                          ("serving_spot", _SERVING), ("faults", _FAULTS)):
         t = data.get(name, {})
         if not isinstance(t, dict):
             raise ScenarioError(f"[{name}] must be a table")
         _unknown(t, allowed, f"[{name}]")
         tables[name] = t
     cup_t, pit_t, f_t = tables["cup"], tables["pitcher"], tables["faults"]
+    mach_t, serv_t = tables["espresso_machine"], tables["serving_spot"]
+    machine = Placement(*_position(mach_t.get("position", list(MACHINE_DEFAULT[:2])), "espresso_machine.position",
+                                   area="table"),
+                        _number(mach_t, "yaw", "espresso_machine", -np.pi, np.pi, MACHINE_DEFAULT[2]))
+    corners = machine_corners(machine).reshape(-1, 2)
+    if not (np.all((corners[:, 0] >= TABLE_X[0]) & (corners[:, 0] <= TABLE_X[1]))
+            and np.all(np.abs(corners[:, 1]) <= TABLE_HALF_Y)):
+        raise ScenarioError(f"the espresso machine at ({machine.x:.2f}, {machine.y:.2f}) m, yaw {machine.yaw:.2f} rad "
+                            f"hangs off the table (x {TABLE_X[0]} .. {TABLE_X[1]}, y {-TABLE_HALF_Y} .. {TABLE_HALF_Y} m)")
+    pitcher = Placement(*_position(pit_t.get("position", [0.38, -0.20]), "pitcher.position"),
+                        _number(pit_t, "yaw", "pitcher", -np.pi, np.pi, 0.0))
     seed = cup_t.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"cup.seed must be a non-negative integer, got {seed!r}")
+    cup_yaw = _number(cup_t, "yaw", "cup", -np.pi, np.pi, 0.0)
     cup_pos = cup_t.get("position", [0.40, 0.12])
     random_cup = cup_pos == "random"
     if random_cup:
-        rng = np.random.default_rng(seed)
-        cup_xy = (float(rng.uniform(0.32, 0.48)), float(rng.uniform(0.05, 0.20)))
+        cup_xy = _random_cup(np.random.default_rng(seed), cup_yaw, pitcher, machine)
     else:
         cup_xy = _position(cup_pos, "cup.position")
-    cup = Placement(*cup_xy, _number(cup_t, "yaw", "cup", -np.pi, np.pi, 0.0))
-    pitcher = Placement(*_position(pit_t.get("position", [0.38, -0.20]), "pitcher.position"),
-                   _number(pit_t, "yaw", "pitcher", -np.pi, np.pi, 0.0))
-    if np.hypot(cup.x - pitcher.x, cup.y - pitcher.y) < 0.12:
-        raise ScenarioError(f"cup and pitcher are {np.hypot(cup.x - pitcher.x, cup.y - pitcher.y) * 100:.0f} cm apart; "
-                            "they need at least 12 cm")
+    cup = Placement(*cup_xy, cup_yaw)
+    gap = float(np.hypot(cup.x - pitcher.x, cup.y - pitcher.y))
+    if gap < CUP_PITCHER_MIN:
+        raise ScenarioError(f"cup and pitcher are {gap * 100:.0f} cm apart; they need at least "
+                            f"{CUP_PITCHER_MIN * 100:.0f} cm")
+    for prop, p in (("cup", cup), ("pitcher", pitcher)):
+        into = machine_overlap(machine, prop, p)
+        if into > 0:
+            raise ScenarioError(f"the {prop} at ({p.x:.2f}, {p.y:.2f}) m stands {into * 100:.1f} cm into the espresso "
+                                f"machine's footprint (machine at ({machine.x:.2f}, {machine.y:.2f}) m, yaw "
+                                f"{machine.yaw:.2f} rad, drip tray reaching {-MACHINE_FOOTPRINT[1][0]:.2f} m in front)")
+    serving = Placement(*_position(serv_t.get("position", list(SERVING_DEFAULT)), "serving_spot.position"))
+    gap = float(np.hypot(serving.x - pitcher.x, serving.y - pitcher.y))
+    if gap < SERVING_PITCHER_MIN:
+        raise ScenarioError(f"the serving spot is {gap * 100:.0f} cm from the pitcher; it needs at least "
+                            f"{SERVING_PITCHER_MIN * 100:.0f} cm")
+    into = machine_overlap(machine, "cup", serving)
+    if into > 0:
+        raise ScenarioError(f"the serving spot at ({serving.x:.2f}, {serving.y:.2f}) m puts the cup "
+                            f"{into * 100:.1f} cm into the espresso machine's footprint")
     offset = f_t.get("cup_offset", [0.0, 0.0])
     if (not isinstance(offset, list) or len(offset) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) <= 0.05 for v in offset)):
@@ -154,7 +269,8 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
         raise ScenarioError(f"faults.pitcher_missing must be true or false, got {missing!r}")
     faults = Faults((float(offset[0]), float(offset[1])), _number(f_t, "cup_friction", "faults", 0.05, 2.0, 1.0),
                     _number(f_t, "ft_bias", "faults", -0.5, 0.5, 0.0), missing)
-    return Scenario(pattern, speed, espresso, milk, cup, pitcher, random_cup, seed, faults, source)
+    return Scenario(pattern, speed, espresso, milk, cup, pitcher, random_cup, seed, faults, source,
+                    machine=machine, serving=serving)
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
@@ -169,7 +285,8 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 
 @dataclass(frozen=True)
 class ReachReport:
-    """Per prop: the arm that handles it, whether it can, its joint-limit margin (rad)."""
+    """Per prop ("cup", "pitcher", "serving" for the serving spot): the arm that handles it, whether
+    it can, its joint-limit margin (rad)."""
 
     prop: str
     arm: str
@@ -178,7 +295,9 @@ class ReachReport:
 
 
 def check_reachable(scenario: Scenario) -> list[ReachReport]:
-    """Can each arm reach its prop from above (with the cup offset fault applied)? Raises
+    """Can each arm reach its prop from above (with the cup offset fault applied), and the left arm
+    the serving spot at the cup's grasp height? Reports come in the order cup, pitcher (unless it is
+    missing), serving spot. Raises
     :class:`ScenarioError` naming the prop, the arm and the nearest reachable place otherwise."""
     from lattebot.motion.collision import table_height
     from lattebot.motion.workspace import reach, sample_pointing_down
@@ -186,11 +305,13 @@ def check_reachable(scenario: Scenario) -> list[ReachReport]:
     out = []
     dz = table_height()  # table frame -> yumi_body
     cup = np.array([scenario.cup.x + scenario.faults.cup_offset[0], scenario.cup.y + scenario.faults.cup_offset[1]])
-    for prop, xy in (("cup", cup), ("pitcher", np.array([scenario.pitcher.x, scenario.pitcher.y]))):
+    targets = (("cup", "cup", cup), ("pitcher", "pitcher", np.array([scenario.pitcher.x, scenario.pitcher.y])),
+               ("serving", "cup", np.array([scenario.serving.x, scenario.serving.y])))
+    for prop, held, xy in targets:
         if prop == "pitcher" and scenario.faults.pitcher_missing:
             continue
-        side = ARM_FOR[prop]
-        target = np.array([xy[0], xy[1], GRASP_HEIGHT[prop] + dz])
+        side = ARM_FOR[held]
+        target = np.array([xy[0], xy[1], GRASP_HEIGHT[held] + dz])
         r = reach(side, target, yaw_steps=8, psi_steps=16)
         if not r.reachable:
             pts = sample_pointing_down(side, 200_000, seed=1)
@@ -198,10 +319,12 @@ def check_reachable(scenario: Scenario) -> list[ReachReport]:
             best = near[np.argmin(np.linalg.norm(near[:, :2] - xy, axis=1))] if len(near) else None
             hint = ("" if best is None else
                     f"; the nearest place where it could is about ({best[0]:.2f}, {best[1]:.2f}) m")
-            raise ScenarioError(f"the {prop} at ({xy[0]:.2f}, {xy[1]:.2f}) m (table frame) is out of reach of the "
+            what = "serving spot (where the cup is set down)" if prop == "serving" else prop
+            raise ScenarioError(f"the {what} at ({xy[0]:.2f}, {xy[1]:.2f}) m (table frame) is out of reach of the "
                                 f"{side} arm from above{hint}")
         out.append(ReachReport(prop, side, True, r.margin))
     return out
 
 
-__all__ = ["Scenario", "ScenarioError", "load_scenario", "parse_scenario", "check_reachable", "LattebotError"]
+__all__ = ["Scenario", "ScenarioError", "Placement", "machine_overlap", "prop_circles", "load_scenario",
+           "parse_scenario", "check_reachable", "LattebotError"]
