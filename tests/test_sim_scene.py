@@ -157,3 +157,21 @@ def test_machine_and_serving_spot_follow_the_config_and_the_footprint_covers_the
         scene.SceneConfig(machine=scene.Placement(0.9, 0.0))
     with pytest.raises(InputError, match="serving spot"):
         scene.SceneConfig(serving=scene.Placement(0.5, float("nan")))
+
+
+def test_cup_and_pitcher_never_collide(cell):
+    m = cell.model
+    cup = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "cup")
+    pitcher = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pitcher")
+    pairs = {(int(m.exclude_signature[i]) >> 16, int(m.exclude_signature[i]) & 0xFFFF) for i in range(m.nexclude)}
+    assert (min(cup, pitcher), max(cup, pitcher)) in pairs
+    # Put the pitcher's body into the cup: no contact between them.
+    cell.reset()
+    c = cell.config.cup
+    cell.place("pitcher", scene.Placement(c.x + 0.03, c.y))
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "pitcher_free")
+    cell.data.qpos[m.jnt_qposadr[j] + 2] = 0.03
+    mujoco.mj_forward(m, cell.data)
+    bodies = {frozenset((int(m.geom_bodyid[k.geom1]), int(m.geom_bodyid[k.geom2]))) for k in cell.data.contact}
+    assert frozenset((cup, pitcher)) not in bodies
+    cell.reset()

@@ -306,6 +306,10 @@ class _Builder:
         self.robot(world)
         self.cup(world)
         self.pitcher(world)
+        # The pour model's pitcher has no protruding beak: at its design height (spout lip 8 mm above
+        # the rim) the pitcher's body would dip into the cup. Their clearance is the pour model's
+        # business, so the two never collide here.
+        self.excludes.append(("cup", "pitcher"))
         self.espresso_machine(world)
         self.serving_spot(world)
         self.cameras(world)
