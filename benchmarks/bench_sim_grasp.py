@@ -28,7 +28,8 @@ from lattebot.sim import grasp, run, scene  # noqa: E402
 
 DOWN = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])
 EXPECTED = scene.SceneConfig().cup
-GRASP = np.array([EXPECTED.x + scene.CupGeometry().outer_radius + 0.020, EXPECTED.y, 0.045])
+GRASP = np.array([EXPECTED.x + scene.CupGeometry().handle_offset, EXPECTED.y,
+                  scene.CupGeometry().handle_height + 0.015])
 
 
 def _T(p: np.ndarray) -> np.ndarray:

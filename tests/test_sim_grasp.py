@@ -11,8 +11,8 @@ from lattebot.sim import grasp, run, scene
 
 DOWN = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])  # tool z down, fingers closing along world y
 EXPECTED = scene.SceneConfig().cup  # where the grasp expects the cup: (0.40, 0.12), handle on +x
-HANDLE_OUT = scene.CupGeometry().outer_radius + 0.020  # handle bar centre from the cup axis
-GRASP = np.array([EXPECTED.x + HANDLE_OUT, EXPECTED.y, 0.045])  # TCP on the handle, table frame
+HANDLE_OUT = scene.CupGeometry().handle_offset  # handle bar centre from the cup axis
+GRASP = np.array([EXPECTED.x + HANDLE_OUT, EXPECTED.y, scene.CupGeometry().handle_height + 0.015])  # TCP, table frame
 WIDTH = scene.CupGeometry().handle_width
 
 

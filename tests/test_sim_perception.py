@@ -21,7 +21,7 @@ def test_cup_placed_in_advance_is_found_within_5_mm(cell):
     det = perception.locate_cup_in_cell(cell)
     truth = cell.body_position("cup")
     assert np.hypot(*(det.position[:2] - truth[:2])) < 0.005
-    assert det.radius == pytest.approx(cell.config.cup_geometry.outer_radius, abs=0.003)
+    assert det.radius == pytest.approx(cell.config.cup_geometry.rim_outer_radius, abs=0.003)
 
 
 def test_cup_placed_at_random_is_found_within_5_mm(cell):

@@ -59,19 +59,61 @@ def test_abb_and_urdf_scenes_differ_by_the_abb_dimensions():
     assert "rtbdata" in a and "link_4.stl" in a  # meshes referenced in site-packages, not copied
 
 
-def test_cup_mass_and_inertia_match_a_thin_walled_cup(cell):
+def test_cup_is_the_latte_models_frustum(cell):
+    from lattebot.latte.pitcher import Cup
+
+    g = scene.CupGeometry()
+    c = Cup()
+    assert (g.inner_bottom_radius, g.inner_rim_radius, g.depth) == (c.bottom_radius, c.rim_radius, c.depth)
+    assert scene.cup_capacity_ml(g) == pytest.approx(c.brim_ml) and scene.cup_capacity_ml(g) >= 240
+    m, d = cell.model, cell.data
+    cell.reset()
+    # The wall leans outward: wall boxes near the rim sit further out than those near the bottom, and
+    # every wall box's inner face lies on the frustum's inner surface.
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "cup")
+    k = (g.inner_rim_radius - g.inner_bottom_radius) / g.depth
+    for i in range(m.ngeom):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or ""
+        if not name.startswith("cup_wall_"):
+            continue
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, m.geom_quat[i])
+        R = R.reshape(3, 3)
+        inner = m.geom_pos[i] - R[:, 0] * m.geom_size[i][0]  # centre of the inner face
+        for end in (-1, 1):  # both ends of the inner face's centre line
+            p = inner + end * R[:, 2] * m.geom_size[i][2]
+            assert np.hypot(p[0], p[1]) == pytest.approx(g.inner_bottom_radius + k * (p[2] - g.bottom), abs=1e-4)
+    assert m.geom_size[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "cup_bottom")][0] == pytest.approx(
+        g.bottom_outer_radius)
+    # The handle: its grasp site on +x at handle_offset, its top 10 mm below the rim, arms reaching the wall.
+    assert np.allclose(m.site_pos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "cup_handle")],
+                       [g.handle_offset, 0, g.handle_height])
+    bar = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "cup_handle_bar")
+    assert m.geom_pos[bar][2] + m.geom_size[bar][2] == pytest.approx(g.height - 0.010)
+    assert m.geom_size[bar][1] * 2 == pytest.approx(g.handle_width)
+    for arm in ("cup_handle_top", "cup_handle_low"):
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, arm)
+        inner_end = m.geom_pos[j][0] - m.geom_size[j][0]
+        assert inner_end == pytest.approx(g.outer_radius_at(m.geom_pos[j][2]) - 0.001)
+    assert g.handle_offset - g.rim_outer_radius == pytest.approx(0.020)  # the gripper clears the rim
+
+
+def test_cup_mass_and_inertia_match_a_porcelain_frustum(cell):
     g = scene.CupGeometry()
     m = cell.model
     b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "cup")
-    # Analytic: cylindrical shell + bottom disc (handle excluded, then added as boxes' share below).
-    h_wall = g.height - g.bottom
-    m_wall = g.density * math.pi * (g.outer_radius**2 - g.inner_radius**2) * h_wall
-    m_bottom = g.density * math.pi * g.outer_radius**2 * g.bottom
+    # Analytic: a thin conical shell (mid-wall surface) + the bottom disc + the handle boxes.
+    th = g.lean
+    ra = g.inner_bottom_radius + g.wall / 2 * math.cos(th)
+    rb = g.inner_rim_radius + g.wall / 2 * math.cos(th)
+    slant = math.hypot(g.inner_rim_radius - g.inner_bottom_radius, g.depth)
+    m_wall = g.density * math.pi * (ra + rb) * slant * g.wall
+    m_bottom = g.density * math.pi * g.bottom_outer_radius**2 * g.bottom
     handle = sum(m.geom_size[i].prod() * 8 * g.density for i in range(m.ngeom)
                  if (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or "").startswith("cup_handle"))
     assert m.body_mass[b] == pytest.approx(m_wall + m_bottom + handle, rel=0.01)
     # Axial inertia of the shell and disc about the cup axis (the handle adds a known share).
-    i_axis = m_wall * (g.outer_radius**2 + g.inner_radius**2) / 2 + m_bottom * g.outer_radius**2 / 2
+    i_axis = m_wall * (ra**2 + rb**2) / 2 + m_bottom * g.bottom_outer_radius**2 / 2
     I = np.zeros(9)
     quat = m.body_iquat[b]
     mujoco.mju_quat2Mat(I, quat)
@@ -79,9 +121,34 @@ def test_cup_mass_and_inertia_match_a_thin_walled_cup(cell):
     Ibody = Rb @ np.diag(m.body_inertia[b]) @ Rb.T
     com = m.body_ipos[b]
     Izz_axis = Ibody[2, 2] + m.body_mass[b] * (com[0] ** 2 + com[1] ** 2)
-    assert i_axis < Izz_axis < i_axis * 1.4  # the handle sits 6 cm out
-    assert 0.15 < m.body_mass[b] < 0.25  # a thin porcelain cup
-    assert scene.cup_capacity_ml(g) >= 240
+    assert i_axis < Izz_axis < i_axis * 1.6  # the handle sits 7 cm out
+    assert 0.18 <= m.body_mass[b] <= 0.20  # a porcelain latte cup
+
+
+def test_cup_liquid_follows_the_frustum(cell):
+    from lattebot.latte.pitcher import Cup
+
+    c = Cup()
+    m = cell.model
+    lb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "cup_liquid")
+    gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "cup_liquid_surface")
+    for ml in (35.0, 120.0, 235.0):
+        cell.set_liquid("cup", ml, 1000.0)
+        h = float(c.level_at(ml))
+        assert m.body_mass[lb] == pytest.approx(ml * 1e-3)
+        # Surface disc at the level, with the level's radius.
+        assert m.geom_pos[gid][2] + m.geom_size[gid][1] == pytest.approx(h, abs=1e-9)
+        assert m.geom_size[gid][0] == pytest.approx(c.radius_at(h), rel=0.01)
+        # Centre of mass: the frustum's centroid, numerically (a stack of discs).
+        z = np.linspace(0, h, 20001)
+        a = np.pi * c.radius_at(z) ** 2
+        assert m.body_ipos[lb][2] == pytest.approx(np.trapezoid(a * z, z) / np.trapezoid(a, z), rel=1e-4)
+        assert m.body_ipos[lb][2] > h / 2  # wider at the top: above half the level
+        I = m.body_inertia[lb]
+        r2 = np.trapezoid(a * c.radius_at(z) ** 2 / 2, z) / np.trapezoid(a, z)
+        assert I[2] == pytest.approx(m.body_mass[lb] * r2, rel=1e-4)
+        assert I[0] == pytest.approx(I[1]) and I[0] > 0
+    cell.reset()
 
 
 def test_pitcher_starts_at_385_g_and_liquid_moves_the_mass(cell):

@@ -151,3 +151,10 @@ def test_unreachable_layout_names_object_arm_and_a_place_that_works() -> None:
 def test_serving_spot_out_of_reach_is_named() -> None:
     with pytest.raises(ScenarioError, match=r"serving spot .* at \(0\.62, -0\.40\) m .* out of reach of the left arm"):
         check_reachable(parse_scenario("[serving_spot]\nposition = [0.62, -0.40]\n"))
+
+
+def test_cup_grasp_height_is_the_workcells_handle() -> None:
+    from lattebot.sim.scene import CupGeometry
+    from lattebot.task.scenario import GRASP_HEIGHT
+
+    assert GRASP_HEIGHT["cup"] == pytest.approx(CupGeometry().handle_height + 0.015)

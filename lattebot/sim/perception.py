@@ -17,7 +17,9 @@ import numpy as np
 
 from lattebot.errors import LattebotError
 from lattebot.sim.render import Camera
-from lattebot.sim.scene import TABLE_TOP_Z, Workcell
+from lattebot.sim.scene import TABLE_TOP_Z, CupGeometry, Workcell
+
+_CUP = CupGeometry()
 
 
 class NotFoundError(LattebotError):
@@ -59,8 +61,9 @@ def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float]:
 
 
 def locate_cup(rgb: np.ndarray, depth: np.ndarray, fovy_deg: float, cam_pos: np.ndarray, cam_mat: np.ndarray,
-               rim_height: float = 0.060, outer_radius: float = 0.043) -> CupDetection:
-    """Find the cup in an overhead RGB-D pair (camera pose in the world frame) -> table frame."""
+               rim_height: float = _CUP.height, outer_radius: float = _CUP.rim_outer_radius) -> CupDetection:
+    """Find the cup in an overhead RGB-D pair (camera pose in the world frame) -> table frame.
+    ``rim_height`` (m above the table) and ``outer_radius`` (the rim's outer radius, m) describe the cup."""
     from scipy import ndimage
 
     pts = back_project(depth, fovy_deg, cam_pos, cam_mat)
@@ -108,7 +111,8 @@ def locate_cup_in_cell(cell: Workcell, camera: Camera | None = None) -> CupDetec
     cid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
     g = cell.config.cup_geometry
     return locate_cup(rgb, depth, float(cell.model.cam_fovy[cid]), cell.data.cam_xpos[cid].copy(),
-                      cell.data.cam_xmat[cid].reshape(3, 3).copy(), rim_height=g.height, outer_radius=g.outer_radius)
+                      cell.data.cam_xmat[cid].reshape(3, 3).copy(), rim_height=g.height,
+                      outer_radius=g.rim_outer_radius)
 
 
 def random_cup_placement(rng: np.random.Generator, cell: Workcell):  # type: ignore[no-untyped-def]

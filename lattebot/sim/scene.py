@@ -21,8 +21,9 @@ What is generated
   0-25 mm, each force-limited at ``grip_force`` (20 N), friction pads.
 - A 6-axis force/torque sensor on a site at each flange (ABB tool0 = URDF ``gripper_<s>_base``).
   Noise and bias are applied on read-out (:class:`FTConfig`), MuJoCo does not add sensor noise.
-- Table, a 240 ml porcelain cup with handle, a 350 ml steel milk pitcher with spout and handle (both
-  free bodies whose mass and inertia MuJoCo derives from their wall geometry and material density),
+- Table, a 240 ml porcelain latte cup with handle (the latte model's frustum), a 350 ml steel milk
+  pitcher with spout and handle (both free bodies whose mass and inertia MuJoCo derives from their
+  wall geometry and material density),
   an espresso machine with a spout, a serving spot; an overhead RGB-D camera and a front camera.
 - Liquids as mass: the cup and the pitcher each carry a liquid body whose mass, centre of mass and
   inertia follow the content (:meth:`Workcell.set_liquid`).
@@ -39,7 +40,7 @@ from typing import Literal
 import numpy as np
 
 from lattebot.errors import InputError
-from lattebot.latte.pitcher import Pitcher
+from lattebot.latte.pitcher import Cup, Pitcher
 from lattebot.robot import yumi
 from lattebot.robot.description import (
     SMART_GRIPPER_COG,
@@ -80,32 +81,85 @@ COFFEE_DENSITY = 1000.0
 GRAVITY = 9.81
 
 
+_LATTE_CUP = Cup()  # the latte layer's cup: the one geometry both layers use
+
+
 @dataclass(frozen=True)
 class CupGeometry:
-    """A thin-walled porcelain latte cup (m). Capacity to the brim is ``pi r^2 (height - bottom)``."""
+    """A porcelain latte cup (m): a conical frustum whose inner bottom radius, rim radius and depth are
+    the latte model's (``lattebot.latte.pitcher.Cup``, 255 ml to the brim), a ``wall`` thick (normal to
+    the wall) and standing on a ``bottom`` thick disc, with a handle bar on +x. The cup frame's origin
+    is the centre of its outer bottom, on the table."""
 
-    inner_radius: float = 0.040
-    wall: float = 0.003
-    height: float = 0.060
+    inner_bottom_radius: float = _LATTE_CUP.bottom_radius
+    inner_rim_radius: float = _LATTE_CUP.rim_radius
+    depth: float = _LATTE_CUP.depth
+    wall: float = 0.004
     bottom: float = 0.005
     nominal_ml: float = 240.0
     density: float = PORCELAIN_DENSITY
     #: Thickness of the handle across the cup's tangent (m): what the gripper closes on.
     handle_width: float = 0.008
 
+    def __post_init__(self) -> None:
+        for name in ("inner_bottom_radius", "inner_rim_radius", "depth", "wall", "bottom", "density",
+                     "handle_width"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise InputError(f"cup geometry {name} must be a positive number, got {v!r}")
+        if self.inner_rim_radius < self.inner_bottom_radius:
+            raise InputError("the cup's rim radius must be at least its bottom radius")
+
+    def latte_cup(self) -> Cup:
+        """The latte model's cup with these inner dimensions (levels, volumes)."""
+        return Cup(bottom_radius=self.inner_bottom_radius, rim_radius=self.inner_rim_radius, depth=self.depth)
+
     @property
-    def outer_radius(self) -> float:
-        return self.inner_radius + self.wall
+    def height(self) -> float:
+        """Height of the rim above the table (m): bottom plus inner depth."""
+        return self.bottom + self.depth
+
+    @property
+    def lean(self) -> float:
+        """Angle of the wall from vertical (rad)."""
+        return math.atan2(self.inner_rim_radius - self.inner_bottom_radius, self.depth)
+
+    def outer_radius_at(self, z: float) -> float:
+        """Radius (m) of the wall's outer surface at height ``z`` above the table."""
+        k = (self.inner_rim_radius - self.inner_bottom_radius) / self.depth
+        return self.inner_bottom_radius + k * (z - self.bottom) + self.wall / math.cos(self.lean)
 
     @property
     def rim_outer_radius(self) -> float:
-        """Outer radius at the rim (m): what the overhead camera sees."""
-        return self.outer_radius
+        """Outer radius at the rim (m): the outer edge of the wall's top face, what the overhead
+        camera sees as the rim."""
+        return self.inner_rim_radius + self.wall * math.cos(self.lean)
+
+    @property
+    def outer_radius(self) -> float:
+        """The cup's largest radius (m, the rim's outer radius): for clearances."""
+        return self.rim_outer_radius
+
+    @property
+    def bottom_outer_radius(self) -> float:
+        """Radius of the bottom disc (m)."""
+        return self.inner_bottom_radius + self.wall
 
     @property
     def handle_offset(self) -> float:
-        """Distance (m) from the cup axis to the centre of the handle bar (the grasp, on +x)."""
-        return self.outer_radius + 0.020
+        """Distance (m) from the cup axis to the centre of the handle bar (on +x): 20 mm beyond the
+        rim, so a gripper closing on the bar clears the rim."""
+        return self.rim_outer_radius + 0.020
+
+    @property
+    def handle_top(self) -> float:
+        """Height of the handle's top above the table (m): 10 mm below the rim."""
+        return self.height - 0.010
+
+    @property
+    def handle_height(self) -> float:
+        """Height of the handle bar's centre (the ``cup_handle`` site) above the table (m)."""
+        return self.handle_top - 0.020
 
 
 _POUR_MODEL = Pitcher()  # the latte layer's pitcher: the one geometry both layers use
@@ -202,8 +256,29 @@ class SceneConfig:
 
 
 def cup_capacity_ml(g: CupGeometry | PitcherGeometry) -> float:
-    """Volume to the brim (ml)."""
+    """Volume to the brim (ml): the cup's frustum, the pitcher's cylinder."""
+    if isinstance(g, CupGeometry):
+        return float(g.latte_cup().brim_ml)
     return math.pi * g.inner_radius**2 * (g.height - g.bottom) * 1e6
+
+
+def liquid_mass_properties(r_bottom: float, r_top: float, depth: float, level: float,
+                           mass: float) -> tuple[float, np.ndarray]:
+    """Centre-of-mass height (m above the inner bottom) and principal inertia (3,) about it (kg m^2)
+    of liquid of ``mass`` (kg) filling a conical frustum (inner radius ``r_bottom`` at the bottom,
+    ``r_top`` at ``depth``) up to ``level`` (m): a solid of revolution, integrated exactly."""
+    from numpy.polynomial import Polynomial as P
+
+    rho = P([r_bottom, (r_top - r_bottom) / depth])  # radius at height z
+    z = P([0.0, 1.0])
+    a2, a4 = rho**2, rho**4
+    integ = lambda p: float(p.integ()(level))  # noqa: E731 - integral over 0..level
+    vol = math.pi * integ(a2)
+    dens = mass / vol
+    zc = math.pi * integ(a2 * z) / vol
+    izz = dens * math.pi / 2 * integ(a4)
+    ixx = dens * math.pi * (integ(a4) / 4 + integ(a2 * z * z)) - mass * zc * zc
+    return zc, np.array([ixx, ixx, izz])
 
 
 # --------------------------------------------------------------------------------------------- MJCF
@@ -436,37 +511,64 @@ class _Builder:
         _sub(lb, "geom", name=f"{prefix}_liquid_surface", type="cylinder", class_="visual",
              pos=[0, 0, 0.0005], size=[r_in * 0.995, 0.0005], rgba=rgba)
 
-    def vessel(self, world: ET.Element, name: str, g: CupGeometry | PitcherGeometry, p: Placement,
-               rgba: str) -> ET.Element:
-        """A free-floating thin-walled vessel standing on the table at placement p; returns its body."""
+    def frustum_shell(self, body: ET.Element, prefix: str, g: CupGeometry, rgba: str, n: int = 24,
+                      rings: int = 3) -> None:
+        """The cup's conical wall, leaning outward to follow the frustum: ``rings`` rings of ``n`` flat
+        boxes along the slant (each as wide as the ring's outer top edge, so the wall has no gaps,
+        with its density scaled so the mass is the frustum shell's), and the bottom disc."""
+        r0, r1, depth, w, b = g.inner_bottom_radius, g.inner_rim_radius, g.depth, g.wall, g.bottom
+        th = g.lean
+        seg = math.hypot(r1 - r0, depth) / rings  # slant length of one ring
+        c, s = math.cos(th), math.sin(th)
+        Ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # box z along the slant, x outward
+        for k in range(rings):
+            f_mid, f_top = (k + 0.5) / rings, (k + 1) / rings
+            r_c = r0 + (r1 - r0) * f_mid + w / 2 * c  # box centre: inner surface + half a wall outward
+            z_c = b + depth * f_mid - w / 2 * s
+            half_chord = (r0 + (r1 - r0) * f_top + w * c) * math.tan(math.pi / n)
+            density = g.density * (math.pi * r_c / n) / half_chord  # box volume -> the annulus segment's
+            for i in range(n):
+                a = 2 * math.pi * i / n
+                Rz = np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+                _sub(body, "geom", name=f"{prefix}_wall_{k * n + i}", type="box", class_="prop",
+                     density=f"{density:.9g}", pos=[r_c * math.cos(a), r_c * math.sin(a), z_c],
+                     quat=_quat(Rz @ Ry), size=[w / 2, half_chord, seg / 2], rgba=rgba)
+        # The walls stand on the bottom disc (their lowest edge w sin(lean) below its top), so only
+        # the disc touches the table.
+        _sub(body, "geom", name=f"{prefix}_bottom", type="cylinder", class_="prop", density=str(g.density),
+             pos=[0, 0, b / 2], size=[g.bottom_outer_radius, b / 2], rgba=rgba)
+
+    def vessel(self, world: ET.Element, name: str, p: Placement) -> ET.Element:
+        """A free-floating body standing on the table at placement p; returns it."""
         body = _sub(world, "body", name=name, pos=[p.x, p.y, TABLE_TOP_Z], quat=_yaw_quat(p.yaw))
         _sub(body, "freejoint", name=f"{name}_free")
         self.qpos0 += [p.x, p.y, TABLE_TOP_Z, *_yaw_quat(p.yaw)]
-        self.shell(body, name, g.inner_radius, g.wall, g.height, g.bottom, g.density, rgba)
         return body
 
     def cup(self, world: ET.Element) -> None:
         g = self.c.cup_geometry
         white = "0.96 0.95 0.92 1"
-        body = self.vessel(world, "cup", g, self.c.cup, white)
-        # Handle: a vertical bar beyond the wall on +x, joined by two arms; its top is 10 mm below
-        # the rim so the rim is the highest ring the camera sees.
+        body = self.vessel(world, "cup", self.c.cup)
+        self.frustum_shell(body, "cup", g, white)
+        # Handle: a vertical bar 20 mm beyond the rim on +x, joined to the wall by two arms; its top is
+        # 10 mm below the rim so the rim is the highest ring the camera sees.
         # The gripper closes across the handle (along the cup's y): ``handle_width`` thick that way.
-        r0 = g.outer_radius
-        bar_x, top, hw = g.handle_offset, g.height - 0.010, g.handle_width / 2
+        bar_x, top, hw = g.handle_offset, g.handle_top, g.handle_width / 2
         _sub(body, "geom", name="cup_handle_bar", type="box", class_="prop", density=str(g.density),
-             pos=[bar_x, 0, top - 0.020], size=[0.004, hw, 0.020], rgba=white)
+             pos=[bar_x, 0, g.handle_height], size=[0.004, hw, 0.020], rgba=white)
         for k, z in (("top", top - 0.003), ("low", top - 0.037)):
+            r_wall = g.outer_radius_at(z)  # each arm starts 1 mm inside the wall
             _sub(body, "geom", name=f"cup_handle_{k}", type="box", class_="prop", density=str(g.density),
-                 pos=[(r0 + bar_x) / 2 - 0.001, 0, z], size=[(bar_x - r0) / 2, hw, 0.003], rgba=white)
-        _sub(body, "site", name="cup_handle", pos=[bar_x, 0, top - 0.020], size="0.004", group="4")
+                 pos=[(r_wall + bar_x) / 2 - 0.001, 0, z], size=[(bar_x - r_wall) / 2, hw, 0.003], rgba=white)
+        _sub(body, "site", name="cup_handle", pos=[bar_x, 0, g.handle_height], size="0.004", group="4")
         _sub(body, "site", name="cup_rim", pos=[0, 0, g.height], size="0.004", group="4")
-        self.liquid(body, "cup", g.inner_radius, g.bottom, "0.45 0.27 0.12 1")
+        self.liquid(body, "cup", g.inner_rim_radius, g.bottom, "0.45 0.27 0.12 1")
 
     def pitcher(self, world: ET.Element) -> None:
         g = self.c.pitcher_geometry
         steel = "0.75 0.77 0.8 1"
-        body = self.vessel(world, "pitcher", g, self.c.pitcher, steel)
+        body = self.vessel(world, "pitcher", self.c.pitcher)
+        self.shell(body, "pitcher", g.inner_radius, g.wall, g.height, g.bottom, g.density, steel)
         # Spout on +x: two plates leaning outwards that form a V lip above the rim.
         r0 = g.outer_radius
         for k, sgn in (("a", 1), ("b", -1)):
@@ -770,9 +872,10 @@ class Workcell:
         return shell + float(self.model.body_mass[lb]) if with_liquid else shell
 
     def set_liquid(self, vessel: str, volume_ml: float, density: float = MILK_DENSITY) -> None:
-        """Set a vessel's content (ml, kg/m^3): the liquid body's mass, centre of mass and inertia
-        (a solid cylinder filling the vessel from its bottom; the mass is what an F/T sensor feels,
-        the fluid's sloshing is not modelled) and the visible surface height."""
+        """Set a vessel's content (ml, kg/m^3): the liquid body's mass, centre of mass and inertia (a
+        solid filling the vessel from its bottom: the cup's frustum up to :meth:`Cup.level_at`, the
+        pitcher's cylinder; the mass is what an F/T sensor feels, the fluid's sloshing is not
+        modelled) and the visible surface (the cup: a disc at the level, the level's radius)."""
         import mujoco
 
         g = self._vessel(vessel)
@@ -785,15 +888,24 @@ class Workcell:
         lb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{vessel}_liquid")
         gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{vessel}_liquid_surface")
         v = max(volume_ml, 0.0) * 1e-6
-        r = g.inner_radius
-        h = v / (math.pi * r * r)
         mass = max(density * v, 1e-6)
-        hh = max(h, 1e-3)
+        if isinstance(g, CupGeometry):
+            cup = g.latte_cup()
+            h = float(cup.level_at(max(volume_ml, 0.0)))
+            hh = max(h, 1e-3)
+            zc, inertia = liquid_mass_properties(g.inner_bottom_radius, g.inner_rim_radius, g.depth, hh, mass)
+            m.geom_size[gid, 0] = float(cup.radius_at(h)) * 0.995
+            m.geom_size[gid, 1] = 0.0005
+            m.geom_pos[gid, 2] = max(h - 0.0005, 0.0005)
+        else:
+            r = g.inner_radius
+            hh = max(v / (math.pi * r * r), 1e-3)
+            zc, inertia = liquid_mass_properties(r, r, g.height - g.bottom, hh, mass)
+            m.geom_size[gid, 1] = hh / 2
+            m.geom_pos[gid, 2] = hh / 2
         m.body_mass[lb] = mass
-        m.body_ipos[lb] = [0.0, 0.0, hh / 2]
-        m.body_inertia[lb] = [mass * (3 * r * r + hh * hh) / 12] * 2 + [mass * r * r / 2]
-        m.geom_size[gid, 1] = hh / 2
-        m.geom_pos[gid, 2] = hh / 2
+        m.body_ipos[lb] = [0.0, 0.0, zc]
+        m.body_inertia[lb] = inertia
         m.geom_rgba[gid, 3] = 1.0 if v > 1e-7 else 0.0
         self.liquid_ml[vessel] = float(max(volume_ml, 0.0))
         # mj_setConst uses the data as scratch at qpos0: keep the state around it.

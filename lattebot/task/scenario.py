@@ -38,9 +38,10 @@ CUP_PITCHER_MIN = 0.12
 #: Where a random cup is drawn from (table frame, m), before checking it is clear of machine and pitcher.
 RANDOM_CUP_X = (0.32, 0.48)
 RANDOM_CUP_Y = (0.05, 0.20)
-#: Height (m above the table top) at which each prop is grasped from above: the cup by its handle,
-#: the pitcher by its handle. Used for the reachability check.
-GRASP_HEIGHT = {"cup": 0.04, "pitcher": 0.08}
+#: Height (m above the table top) at which each prop is grasped from above: the cup by its handle
+#: (the TCP 15 mm above the bar's centre, ``CupGeometry.handle_height``), the pitcher by its handle.
+#: Used for the reachability check.
+GRASP_HEIGHT = {"cup": 0.05, "pitcher": 0.08}
 #: Which arm handles which prop (the seed's split: left holds the cup, right pours).
 ARM_FOR = {"cup": "left", "pitcher": "right"}
 
@@ -226,8 +227,9 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     corners = machine_corners(machine).reshape(-1, 2)
     if not (np.all((corners[:, 0] >= TABLE_X[0]) & (corners[:, 0] <= TABLE_X[1]))
             and np.all(np.abs(corners[:, 1]) <= TABLE_HALF_Y)):
-        raise ScenarioError(f"the espresso machine at ({machine.x:.2f}, {machine.y:.2f}) m, yaw {machine.yaw:.2f} rad "
-                            f"hangs off the table (x {TABLE_X[0]} .. {TABLE_X[1]}, y {-TABLE_HALF_Y} .. {TABLE_HALF_Y} m)")
+        raise ScenarioError(f"the espresso machine at ({machine.x:.2f}, {machine.y:.2f}) m, yaw {machine.yaw:.2f} "
+                            f"rad hangs off the table (x {TABLE_X[0]} .. {TABLE_X[1]}, "
+                            f"y {-TABLE_HALF_Y} .. {TABLE_HALF_Y} m)")
     pitcher = Placement(*_position(pit_t.get("position", [0.38, -0.20]), "pitcher.position"),
                         _number(pit_t, "yaw", "pitcher", -np.pi, np.pi, 0.0))
     seed = cup_t.get("seed", 0)
