@@ -1,0 +1,191 @@
+"""``lattebot brew``: the whole job, from a scenario file to a latte and a report.
+
+    lattebot brew [--scenario FILE.toml] [--pattern heart|tulip|rosetta|FILE.svg] [--out DIR] [--no-video]
+
+Writes into DIR: report.json, trajectory.csv (the whole job's commanded joints and grippers, 250 Hz),
+latte.png / foam.npy / latte.json (the latte-art simulation of the pour the robot actually made),
+joints_left.png, joints_right.png, ft.png and video.mp4. Exit code 0 when the latte was served,
+3 when the robot stopped safely on a failure (the report says why), 2 on bad input.
+
+This module sits above the simulation and the report layers: it runs :class:`lattebot.sim.brew.Brew`
+and turns what it logged into files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lattebot.errors import InputError
+
+DESCRIPTION = __doc__.split("\n\n")[1] if __doc__ else ""
+EXIT_HANDLED_FAILURE = 3
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("brew", help="make a latte with latte art in the simulated workcell",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", metavar="FILE.toml", help="scenario file (default: the shipped heart scenario)")
+    p.add_argument("--pattern", metavar="NAME|FILE.svg", help="heart, tulip, rosetta or a drawing (overrides the scenario)")
+    p.add_argument("--out", default="out/brew", metavar="DIR", help="output directory (default out/brew)")
+    p.add_argument("--no-video", dest="video", action="store_false", help="skip video.mp4 (faster)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=run, video=True)
+
+
+def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from lattebot.task.scenario import PATTERNS, ScenarioError, load_scenario
+
+    sc = load_scenario(args.scenario)
+    if args.pattern:
+        pat = args.pattern
+        if pat not in PATTERNS:
+            if not pat.lower().endswith((".svg", ".txt", ".csv")):
+                raise ScenarioError(f"--pattern {pat!r} is unknown; use {', '.join(PATTERNS)} or a path to an .svg file")
+            if not Path(pat).is_file():
+                raise ScenarioError(f"--pattern file {pat!r} does not exist")
+        sc = dataclasses.replace(sc, pattern=pat)
+    return sc
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``lattebot brew``; returns the exit code."""
+    scenario = _scenario(args)
+    report = brew(scenario, Path(args.out), video=args.video, progress=not args.quiet)
+    status = "served" if report["success"] else "stopped safely"
+    print(f"{status}: {report['pattern']} latte, cycle {report['cycle_time_s']:.1f} s of robot time, "
+          f"poured {report['poured_ml']:.0f} ml, spilled {report['spilled_ml']:.1f} ml, "
+          f"{report['limit_violations']} limit violations; wrote {', '.join(report['files'])} to {args.out}")
+    if not report["success"]:
+        print(f"reason: {report['failure']}", file=sys.stderr)
+        return EXIT_HANDLED_FAILURE
+    return 0
+
+
+def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict:  # type: ignore[no-untyped-def]
+    """Check, run and report one brew; returns the report.json record (with ``files``)."""
+    import lattebot.sim  # noqa: F401  (MUJOCO_GL default)
+    from lattebot.sim.brew import Brew
+    from lattebot.task import recipe
+    from lattebot.task.scenario import check_reachable
+
+    check_reachable(scenario)  # an unreachable layout is refused before anything moves
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {str(out)!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    wall0 = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(recipe.STEPS), desc="brewing", unit="step")
+
+    def on_step(name: str) -> None:
+        if bar is not None:
+            bar.set_postfix_str(name)
+            bar.update(1)
+
+    writer = None
+    b = Brew(scenario, progress=on_step)
+    if video:
+        from lattebot.sim.render import VideoWriter, rendering_available
+
+        ok, why = rendering_available()
+        if not ok:
+            raise InputError(f"video.mp4 needs offscreen rendering ({why}); use --no-video")
+        writer = VideoWriter(b.cell, out / "video.mp4", cameras=("front", "overhead"), width=480, height=360, fps=15)
+        b.log.video = writer
+    rep = b.run()
+    if bar is not None:
+        bar.close()
+    sim_wall = time.perf_counter() - wall0
+    files = _write_outputs(b, rep, out, writer, progress)
+    d = rep.to_dict()
+    d["files"] = files
+    d["software_time_s"] = round(time.perf_counter() - wall0, 2)
+    d["plan_and_simulate_time_s"] = round(sim_wall, 2)
+    d["speed_ratio"] = round(rep.cycle_time_s / max(sim_wall, 1e-9), 2)
+    (out / "report.json").write_text(json.dumps(d, indent=2, default=_json_default) + "\n")
+    return d
+
+
+def _json_default(o):  # type: ignore[no-untyped-def]
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o).__name__)
+
+
+def _write_outputs(b, rep, out: Path, writer, progress: bool) -> list[str]:  # type: ignore[no-untyped-def]
+    from lattebot.motion.check import check
+    from lattebot.report.brew_figures import plot_ft
+    from lattebot.report.trajectory_plots import plot_arm
+
+    files = []
+    traj = b.log.trajectory()
+    violations = check(traj, first_only=False)
+    rep.limit_violations = len(violations)
+    if violations:
+        rep.extra["first_limit_violations"] = [str(v) for v in violations[:5]]
+    traj.to_csv(out / "trajectory.csv")
+    files.append("trajectory.csv")
+    for side in ("left", "right"):
+        plot_arm(traj, side, out / f"joints_{side}.png",
+                 title=f"{side} arm over the whole brew: joint position, velocity, acceleration (dashed: limits)")
+        files.append(f"joints_{side}.png")
+    arr = b.log.arrays()
+    t0 = arr["t"][0]
+    plot_ft(arr["t"] - t0, arr["force"], arr["torque"], [(s.name, s.start_s, s.end_s) for s in rep.steps],
+            out / "ft.png", title="flange F/T sensors over the brew (sensor frames, as read)")
+    files.append("ft.png")
+    latte_img = None
+    if b.executed_pour is not None:
+        files += _latte(b, rep, out, progress)
+        import imageio.v2 as iio
+
+        latte_img = iio.imread(out / "latte.png")
+    if writer is not None:
+        if latte_img is not None:
+            _append_still(writer, latte_img, seconds=3.0)
+        writer.close()
+        files.append("video.mp4")
+    files.append("report.json")
+    return files
+
+
+def _latte(b, rep, out: Path, progress: bool) -> list[str]:  # type: ignore[no-untyped-def]
+    """The latte-art simulation of the executed pour (the pitcher's measured motion and flow)."""
+    from lattebot.latte import output
+    from lattebot.latte.program import PourProgram
+
+    ex = b.executed_pour
+    program = PourProgram(t=ex["t"], x=ex["x"], y=ex["y"], height=np.clip(ex["height"], 0.0, None),
+                          flow=np.clip(ex["flow"], 0.0, None), cup_tilt=ex["cup_tilt"], has_tilt=True)
+    rec = output.pour(program, out, source=f"executed pour ({rep.pattern})", video=False, progress=progress)
+    (out / "pour.csv").rename(out / "executed_pour.csv")
+    rep.spilled_ml = round(max(rep.spilled_ml, float(rec["spill_ml"])), 2)
+    rep.extra["latte"] = {k: rec[k] for k in ("white_fraction", "foam_on_surface_ml", "milk_in_cup_ml", "spill_ml")}
+    return ["latte.png", "foam.npy", "latte.json", "executed_pour.csv"]
+
+
+def _append_still(writer, img: np.ndarray, seconds: float) -> None:  # type: ignore[no-untyped-def]
+    """Hold the latte's top view at the end of the video, centred on a frame of the video's size."""
+    h = writer.cams[0].height if hasattr(writer.cams[0], "height") else 360
+    w = sum(getattr(c, "width", 480) for c in writer.cams)
+    frame = np.full((h, w, 3), 30, dtype=np.uint8)
+    from PIL import Image
+
+    side = min(h, w)
+    small = np.asarray(Image.fromarray(img[..., :3]).resize((side, side)))
+    x0 = (w - side) // 2
+    frame[:, x0:x0 + side] = small[:h]
+    for _ in range(int(seconds * writer.fps)):
+        writer._w.append_data(frame)

@@ -1,0 +1,881 @@
+"""``lattebot brew`` executed in the workcell: a whole latte, both arms, sensing and recovery.
+
+The recipe (:mod:`lattebot.task.recipe`) in order: calibrate the F/T sensors (bias against the
+gripper's known tool load), locate the cup with the overhead camera, grasp it with the left arm
+(guarded approach, re-centring grasp, weight and camera checks, regrasp), hold it under the espresso
+spout while the right arm picks up the milk pitcher and weighs it, pour the pattern with both arms
+(:mod:`lattebot.task.pour_plan`; flow closed-loop on the right wrist's F/T), serve the cup, put the
+pitcher back and go home.
+
+Every motion is planned by :mod:`lattebot.motion` from the *measured* state and executed by
+:func:`lattebot.sim.run.execute`; the pour runs online (an IK target per 250 Hz setpoint, smoothed by
+Ruckig's online trajectory generator under the joint limits). Everything the servos are told, and
+everything the sensors say, is logged at 250 Hz for the whole job (:class:`JobLog`).
+
+Frames: table frame (m) for the workcell, ``yumi_body`` = table + 0.1 m in z for the kinematics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from lattebot.errors import InputError, LattebotError
+from lattebot.motion import cartesian, planner
+from lattebot.motion.collision import Capsule, CollisionModel
+from lattebot.motion.joint_move import PlanningError
+from lattebot.motion.limits import CartesianLimits, default_limits
+from lattebot.motion.trajectory import Trajectory, arm_slice
+from lattebot.robot import yumi
+from lattebot.robot.description import SMART_GRIPPER_COG, SMART_GRIPPER_MASS
+from lattebot.sim import grasp, perception
+from lattebot.sim.run import RunConfig, Servo, execute
+from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
+from lattebot.task import recipe
+from lattebot.task.pour_plan import PourPlan, PourStation, plan_pour, stop_tilt
+from lattebot.task.recipe import BrewReport, Event, StepRecord
+from lattebot.task.scenario import Placement, Scenario
+
+#: yumi_body is this far above the table frame (m).
+BODY_Z = 0.1
+#: Tool pointing down, fingers closing along the prop's y axis (rotation in the prop's frame).
+DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+#: Cartesian limits of the approach, lift and place lines (m/s, m/s^2, m/s^3; rad/s ...). The seed's
+#: CoppeliaSim values (0.13 m/s^2, 0.1 m/s^3) make a 7 cm line take 2.5 s; these are still well
+#: inside what the joints allow, which every line is checked against.
+LINE_LIMITS = CartesianLimits(0.20, 0.6, 4.0, 1.5, 4.0, 30.0)
+#: Arm angles tried first for each arm (rad): elbows out and down, clear of the body and the gripper.
+PREFERRED_PSI = {"left": math.radians(-150.0), "right": math.radians(150.0)}
+#: Where the cup waits under the espresso spout: rim this far below the spout (m).
+SPOUT_GAP = 0.06
+#: The cup's axis stands this far in front of (towards the robot from) the spout (m): the gripper
+#: holding the handle then clears the machine's head; the shot lands 2 cm off the cup's centre.
+SPOUT_OFFSET = 0.02
+#: Gain of the pour's flow controller: tilt correction per ml of poured-volume error (deg/ml),
+#: and its bound (deg).
+FLOW_GAIN_DEG_PER_ML = 0.6
+FLOW_CORRECTION_MAX_DEG = 6.0
+#: Time constant of the F/T low-pass filter used to weigh the pour (s).
+WEIGH_FILTER_S = 0.15
+
+
+#: Robot-to-environment distance below which a planned pose counts as a clash (m).
+CLASH_MARGIN = 0.0
+
+
+class StepFailed(LattebotError):
+    """A step could not be completed; the robot stopped in a safe state."""
+
+
+# ----------------------------------------------------------------------------------------- logging
+@dataclass
+class JobLog:
+    """The whole job at 250 Hz: servo references, measurements, grippers and F/T (both arms)."""
+
+    t: list = field(default_factory=list)
+    q_ref: list = field(default_factory=list)
+    qd_ref: list = field(default_factory=list)
+    qdd_ref: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    grip: list = field(default_factory=list)
+    force: list = field(default_factory=list)
+    torque: list = field(default_factory=list)
+    video: Callable | None = None
+
+    def __call__(self, servo: Servo) -> None:
+        c = servo.cell
+        self.t.append(float(c.data.time))
+        self.q_ref.append(servo.q_ref.copy())
+        self.qd_ref.append(servo.qd_ref.copy())
+        self.qdd_ref.append(servo.qdd_ref.copy())
+        self.q.append(c.arm_q())
+        self.grip.append(grasp.gripper_command(c))
+        fl, fr = c.ft("left"), c.ft("right")
+        self.force.append(np.stack([fl.force, fr.force]))
+        self.torque.append(np.stack([fl.torque, fr.torque]))
+        if self.video is not None:
+            self.video(c, float(c.data.time))
+
+    def trajectory(self) -> Trajectory:
+        """The commanded trajectory of the whole job (the servo references)."""
+        t = np.asarray(self.t)
+        return Trajectory(t - t[0], np.asarray(self.q_ref), np.asarray(self.qd_ref), np.asarray(self.qdd_ref),
+                          np.asarray(self.grip))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(getattr(self, k)) for k in ("t", "q_ref", "q", "grip", "force", "torque")}
+
+
+# ----------------------------------------------------------------------------------------- geometry
+def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+def _yaw(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def to_body(T_table: np.ndarray) -> np.ndarray:
+    """Table frame pose -> yumi_body pose."""
+    T = T_table.copy()
+    T[2, 3] -= BODY_Z
+    return T
+
+
+def site_in_body(cell: Workcell, site: str) -> np.ndarray:
+    """A site's position in its body's frame (m), read from the compiled workcell."""
+    import mujoco
+
+    sid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_SITE, site)
+    return cell.model.site_pos[sid].copy()
+
+
+@dataclass(frozen=True)
+class Grips:
+    """Where each gripper holds its prop: the TCP pose in the prop's body frame (4, 4)."""
+
+    cup: np.ndarray
+    pitcher: np.ndarray
+
+    @classmethod
+    def of(cls, cell: Workcell) -> "Grips":
+        # The fingers reach over the cup handle's bar; the TCP is 15 mm above its centre.
+        cup = site_in_body(cell, "cup_handle") + [0.0, 0.0, 0.015]
+        return cls(_pose(DOWN, cup), _pose(DOWN, site_in_body(cell, "pitcher_handle")))
+
+
+def held_capsule(grip: np.ndarray, radius: float, height: float) -> Capsule:
+    """The held vessel as a capsule in the TCP frame: its axis from ``radius`` above the bottom (so
+    the capsule ends at the bottom's plane) to the rim."""
+    inv = np.linalg.inv(grip)
+    a = inv[:3, :3] @ np.array([0.0, 0.0, min(radius, height)]) + inv[:3, 3]
+    b = inv[:3, :3] @ np.array([0.0, 0.0, height]) + inv[:3, 3]
+    return Capsule(a, b, radius)
+
+
+# ----------------------------------------------------------------------------------------- the job
+class Brew:
+    """One brew: the workcell, the scenario, the log, the report. :meth:`run` does it all."""
+
+    def __init__(self, scenario: Scenario, video: Callable | None = None, progress: Callable | None = None,
+                 visual_meshes: str = "coarse") -> None:
+        self.scenario = scenario
+        f = scenario.faults
+        true_cup = Placement(scenario.cup.x + f.cup_offset[0], scenario.cup.y + f.cup_offset[1], scenario.cup.yaw)
+        # A miscalibrated sensor: a constant force bias along the sensor's z, ft_bias times the static
+        # reading of the gripper with the full pitcher.
+        bias = (0.0, 0.0, float(f.ft_bias) * (SMART_GRIPPER_MASS + 0.385) * GRAVITY)
+        extra = {}
+        for name in ("machine", "serving"):
+            if hasattr(scenario, name) and name in {x.name for x in dataclasses.fields(SceneConfig)}:
+                extra[name] = getattr(scenario, name)
+        self.config = SceneConfig(visual_meshes=visual_meshes, cup=true_cup, pitcher=scenario.pitcher,
+                                  ft=FTConfig(force_bias=bias, seed=scenario.seed), **extra)
+        self.cell = Workcell.build(self.config)
+        self._inject_faults()
+        self.grips = Grips.of(self.cell)
+        self.log = JobLog(video=video)
+        self.cell.observers = [self.log]  # type: ignore[attr-defined]
+        self.report = BrewReport(pattern=scenario.pattern)
+        self.report.cup_position_true = [round(true_cup.x, 5), round(true_cup.y, 5)]
+        self.progress = progress
+        self.ft_bias = {"left": np.zeros(3), "right": np.zeros(3)}
+        self.cm = CollisionModel()
+        # At the pour the arms work close together by design: no penetration of the capsules there,
+        # and the workcell's meshes (checked in clashes) have the last word.
+        self.pour_cm = CollisionModel(clearance=0.0)
+        self.executed_pour: dict | None = None
+        self.t0 = float(self.cell.data.time)
+
+    # -- faults
+    def _inject_faults(self) -> None:
+        import mujoco
+
+        f = self.scenario.faults
+        m = self.cell.model
+        if f.cup_friction != 1.0:
+            cup = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "cup")
+            for g in range(m.ngeom):
+                if m.geom_bodyid[g] == cup:
+                    m.geom_friction[g, 0] *= f.cup_friction
+        if f.pitcher_missing:
+            j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "pitcher_free")
+            qa = m.jnt_qposadr[j]
+            self.cell.data.qpos[qa:qa + 3] = [-0.25, -0.55, 0.0]  # on the table's back corner, out of the way
+            mujoco.mj_forward(m, self.cell.data)
+
+    # -- bookkeeping
+    def now(self) -> float:
+        return float(self.cell.data.time) - self.t0
+
+    def event(self, kind: str, detail: str) -> None:
+        self.report.events.append(Event(round(self.now(), 3), kind, detail))
+
+    def q(self) -> np.ndarray:
+        return self.cell.arm_q()
+
+    # -- the workcell's own geometry as a path check (the machine, props, table)
+    def clashes(self, q: np.ndarray, stride: int = 5, props: dict[str, np.ndarray] | None = None) -> str | None:
+        """First robot contact with the workcell's geometry (machine, table, a prop not held) along
+        q (N, 14), checked every ``stride`` samples in a scratch copy of the state; None if clear.
+        ``props`` may give the cup's and pitcher's body poses (N, 4, 4, table frame) along q."""
+        import mujoco
+
+        if not hasattr(self, "_scratch"):
+            import copy
+
+            # A copy of the model whose environment and props report contacts 1 cm early: a pose that
+            # merely grazes the machine is a clash too (the force guard would trip on it).
+            self._scratch_model = copy.copy(self.cell.model)
+            mm = self._scratch_model
+            robot_geom = self.cell.robot_mask[mm.geom_bodyid]
+            mm.geom_margin[~robot_geom] = CLASH_MARGIN
+            self._scratch = mujoco.MjData(mm)
+            # robot-robot pairs in contact at the ready pose (finger pads on their gripper...) are not clashes
+            mujoco.mj_resetDataKeyframe(mm, self._scratch, 0)
+            mujoco.mj_kinematics(mm, self._scratch)
+            mujoco.mj_collision(mm, self._scratch)
+            dd = self._scratch
+            self._hand_bodies = []
+            for i in range(2):
+                fingers = {int(mm.dof_bodyid[a]) for a in self.cell.finger_dofadr[i]}
+                self._hand_bodies.append(fingers | {int(mm.body_parentid[b]) for b in fingers})
+            self._resting_pairs = {(int(mm.geom_bodyid[dd.contact[i].geom1]), int(mm.geom_bodyid[dd.contact[i].geom2]))
+                                   for i in range(dd.ncon)}
+        m = self._scratch_model
+        d = self._scratch
+        d.qpos[:] = self.cell.data.qpos
+        idx = list(range(0, len(q), stride)) + [len(q) - 1]
+        held = {i for i, c in enumerate(grasp.gripper_command(self.cell)) if c <= 0.0005}
+        quat = np.zeros(4)
+        for k in idx:
+            d.qpos[self.cell.arm_qadr] = q[k]
+            for name, poses in (props or {}).items():
+                qa = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{name}_free")]
+                mujoco.mju_mat2Quat(quat, poses[k][:3, :3].flatten())
+                d.qpos[qa:qa + 3] = poses[k][:3, 3]
+                d.qpos[qa + 3:qa + 7] = quat
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_collision(m, d)
+            for i in range(d.ncon):
+                c = d.contact[i]
+                if c.dist > (CLASH_MARGIN if c.exclude == 0 and self._is_env_pair(m, c) else -0.001):
+                    continue
+                b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+                r1, r2 = self.cell.robot_mask[b1], self.cell.robot_mask[b2]
+                if not (r1 or r2):
+                    continue
+                if r1 and r2:  # within the robot: a link folding onto its own gripper or arm
+                    if (b1, b2) in self._resting_pairs or (b2, b1) in self._resting_pairs:
+                        continue
+                    return f"{m.body(b1).name} would touch {m.body(b2).name} at sample {k}"
+                robot, other = (b1, b2) if r1 else (b2, b1)
+                name = m.body(other).name
+                holder = 0 if name.startswith("cup") else 1 if name.startswith("pitcher") else None
+                if holder is not None and robot in self._hand_bodies[holder] and (holder in held or self.cell.finger_mask[robot]):
+                    continue  # a gripper on the prop it holds (or is about to grasp)
+                return f"{m.body(robot).name} would touch {name} at sample {k}"
+        return None
+
+    def _is_env_pair(self, m, c) -> bool:  # type: ignore[no-untyped-def]
+        """One side of the contact is the robot and the other the static environment (not a prop)."""
+        b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+        r1, r2 = self.cell.robot_mask[b1], self.cell.robot_mask[b2]
+        other = b2 if r1 else b1
+        return bool(r1 != r2) and not self.cell.prop_mask[other]
+
+    # -- motion primitives (plan from the measured state, then execute)
+    def _execute(self, traj: Trajectory, what: str, on_setpoint=None) -> None:  # type: ignore[no-untyped-def]
+        r = execute(self.cell, traj, RunConfig(hold_after=0.0), on_setpoint=on_setpoint, start="measured")
+        self.report.max_tracking_error_rad = max(self.report.max_tracking_error_rad, r.tracking_max)
+        if not r.completed:
+            raise StepFailed(f"{what} stopped: {r.stop_reason}")
+
+    def joint_move(self, q_goal: np.ndarray, what: str, on_setpoint=None) -> None:  # type: ignore[no-untyped-def]
+        q0 = self.q()
+        try:
+            traj = planner.plan_joint_move(q0, q_goal, speed=self.scenario.speed, collisions=self.cm)
+        except PlanningError as exc:
+            raise StepFailed(f"cannot plan {what}: {exc}") from None
+        traj = dataclasses.replace(traj, gripper=np.tile(grasp.gripper_command(self.cell), (len(traj.t), 1)))
+        clash = self.clashes(traj.q)
+        if clash is not None:
+            traj = self._detour(q0, q_goal, clash, what)
+        self._execute(traj, what, on_setpoint)
+
+    def _detour(self, q0: np.ndarray, q_goal: np.ndarray, clash: str, what: str) -> Trajectory:
+        """A joint move through a via point: each moving arm's TCP raised and drawn in towards the body."""
+        from lattebot.motion.joint_move import move_through
+
+        grip = grasp.gripper_command(self.cell)
+        for lift, pull in ((0.10, 0.0), (0.10, 0.08), (0.18, 0.08), (0.18, 0.15)):
+            via = q0.copy()
+            ok = True
+            for side in ("left", "right"):
+                sl = arm_slice(side)
+                if np.abs(q_goal[sl] - q0[sl]).max() < 1e-6:
+                    continue
+                arm = yumi.arm(side)
+                T0, T1 = arm.fk(q0[sl], frame="tcp"), arm.fk(q_goal[sl], frame="tcp")
+                T = T0.copy()
+                T[:3, 3] = 0.5 * (T0[:3, 3] + T1[:3, 3])
+                T[2, 3] = max(T0[2, 3], T1[2, 3]) + lift
+                T[0, 3] -= pull
+                try:
+                    via[sl] = arm.ik_nearest(T, 0.5 * (q0[sl] + q_goal[sl]), frame="tcp")
+                except LattebotError:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            try:
+                traj = move_through(np.stack([q0, via, q_goal]), speed=self.scenario.speed)
+            except (LattebotError, InputError):
+                continue
+            traj = dataclasses.replace(traj, gripper=np.tile(grip, (len(traj.t), 1)))
+            if not planner.verify(traj, collisions=self.cm) and self.clashes(traj.q) is None:
+                self.event("detour", f"{what}: {clash}; went through a raised via point")
+                return traj
+        raise StepFailed(f"cannot plan {what}: {clash} and no via point avoids it")
+
+    def line(self, side: str, T_goal_table: np.ndarray, what: str, on_setpoint=None) -> None:  # type: ignore[no-untyped-def]
+        q0 = self.q()
+        other = "right" if side == "left" else "left"
+        try:
+            traj = cartesian.move_to_pose(side, q0[arm_slice(side)], to_body(T_goal_table), q_other=q0[arm_slice(other)],
+                                          limits=LINE_LIMITS, speed=self.scenario.speed, psi_goal=None,
+                                          gripper=grasp.gripper_command(self.cell), collisions=self.cm)
+        except PlanningError as exc:
+            raise StepFailed(f"cannot plan {what}: {exc}") from None
+        self._execute(traj, what, on_setpoint)
+
+    def ik_near(self, side: str, T_table: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+        """An IK solution for a TCP pose (table frame): the preferred arm angle first, then others,
+        with a joint-limit margin, nearest to ``q_ref`` (7,). Raises StepFailed."""
+        arm = yumi.arm(side)
+        T = to_body(T_table)
+        best, best_cost = None, np.inf
+        for d in np.deg2rad([0, 15, -15, 30, -30, 45, -45, 60, -60, 90, -90, 120, -120, 180]):
+            psi = PREFERRED_PSI[side] + d
+            for q in arm.ik(T, psi, frame="tcp"):
+                margin = float(np.minimum(q - arm.lower, arm.upper - q).min())
+                if margin < 0.08:
+                    continue
+                cost = float(np.abs(q - q_ref).sum()) + 2.0 * abs(d)
+                if cost < best_cost and self._static_clear(side, q):
+                    best, best_cost = q, cost
+            if best is not None and abs(d) >= math.radians(30):
+                break
+        if best is None:
+            raise StepFailed(f"the {side} arm cannot reach {np.round(T_table[:3, 3], 3).tolist()} m (table frame) "
+                             "with the tool pointing down")
+        return best
+
+    def _static_clear(self, side: str, q_arm: np.ndarray) -> bool:
+        q = self.q()
+        q[arm_slice(side)] = q_arm
+        return self.clashes(q[None, :], 1) is None and not self.cm.check(q[None, :])
+
+    def move_above(self, side: str, T_grasp: np.ndarray, what: str, height: float = recipe.APPROACH_HEIGHT) -> None:
+        T = T_grasp.copy()
+        T[2, 3] += height
+        q = self.q()
+        q[arm_slice(side)] = self.ik_near(side, T, q[arm_slice(side)])
+        self.joint_move(q, what)
+
+    # -- sensing
+    def calibrate_ft(self) -> None:
+        """Each sensor's force bias, sensor frame: the reading minus the gripper's known tool load."""
+        servo = Servo(self.cell)
+        samples: dict[str, list] = {"left": [], "right": []}
+
+        def read() -> None:
+            for side in samples:
+                samples[side].append(self.cell.ft(side).force)
+
+        servo.hold(0.1)
+        servo.hold(0.3, each=read)
+        for side in ("left", "right"):
+            R = self.cell.flange_rotation(side)
+            expected = R.T @ np.array([0.0, 0.0, -SMART_GRIPPER_MASS * GRAVITY])
+            bias = np.mean(samples[side], axis=0) - expected
+            self.ft_bias[side] = bias
+            if np.linalg.norm(bias) > 0.1:
+                self.event("fault detected", f"{side} F/T sensor reads {np.linalg.norm(bias):.2f} N off the "
+                           "gripper's tool load: bias compensated")
+
+    def force_world(self, side: str) -> np.ndarray:
+        """The flange force in world axes (N), bias compensated."""
+        w = self.cell.ft(side)
+        return self.cell.flange_rotation(side) @ (w.force - self.ft_bias[side])
+
+    def payload(self, side: str, duration: float = 0.3) -> float:
+        """The held payload (kg) from the compensated F/T force at rest, the tool load removed."""
+        servo = Servo(self.cell)
+        servo.hold(0.15)
+        f: list = []
+        servo.hold(duration, each=lambda: f.append(self.force_world(side)[2]) and None)
+        return float(-np.mean(f) / GRAVITY - SMART_GRIPPER_MASS)
+
+    def locate_cup(self) -> np.ndarray:
+        try:
+            det = perception.locate_cup_in_cell(self.cell)
+        except perception.NotFoundError as exc:
+            raise StepFailed(f"the overhead camera cannot see the cup: {exc}") from None
+        return det.position
+
+    # -- steps
+    def step(self, name: str, fn: Callable[[], str]) -> None:
+        rec = StepRecord(name, round(self.now(), 3))
+        self.report.steps.append(rec)
+        try:
+            rec.detail = fn() or ""
+            rec.ok = True
+        except (StepFailed, PlanningError, InputError) as exc:
+            rec.detail = str(exc)
+            raise StepFailed(f"{name}: {exc}") from None
+        finally:
+            rec.end_s = round(self.now(), 3)
+            if self.progress is not None:
+                self.progress(name)
+
+    def cup_grasp_pose(self, cup_xy: np.ndarray) -> np.ndarray:
+        T_cup = _pose(_yaw(self.scenario.cup.yaw), np.array([cup_xy[0], cup_xy[1], 0.0]))
+        return T_cup @ self.grips.cup
+
+    def grasp_cup(self) -> str:
+        g = self.cell.config.cup_geometry
+        expected = self.cell.vessel_mass("cup")  # the cup's specification (empty)
+        xy = self.cup_xy
+        for attempt in range(1, recipe.MAX_GRASP_ATTEMPTS + 1):
+            T = self.cup_grasp_pose(xy)
+            grasp.open_gripper(self.cell, "left", 0.025)
+            self.move_above("left", T, "moving above the cup handle")
+            Servo(self.cell).hold(0.3)  # let the arm settle: the force guard's baseline must be still
+            app = grasp.guarded_approach(self.cell, "left", to_body(T), clearance=recipe.APPROACH_HEIGHT)
+            for a in app.attempts:
+                if not a.reached:
+                    self.event("stop", f"cup approach: {a.reason}; {a.change}")
+            if not app.reached:
+                raise StepFailed("the cup approach kept meeting an abnormal force")
+            cg = grasp.centred_grasp(self.cell, "left", g.handle_width)
+            if cg.corrections:
+                self.event("regrasp", f"uneven grip on the cup handle, {cg.offsets[0] * 1e3:+.1f} mm off centre: "
+                           f"re-centred {cg.corrections}x")
+            if cg.close is None:
+                self.event("regrasp", f"attempt {attempt}: the gripper closed on nothing")
+                self._retreat("left")
+                xy = self.locate_cup()[:2]
+                continue
+            slip = grasp.SlipMonitor("left", cg.close.opening)
+            T_up = grasp.tcp_pose(self.cell, "left")
+            T_up[2, 3] += recipe.LIFT_HEIGHT
+            T_up[2, 3] += BODY_Z
+            self.line("left", T_up, "lifting the cup", on_setpoint=slip)
+            m = self.payload("left")
+            err = (m - expected) / expected
+            seen = self._cup_follows_gripper()
+            if abs(err) <= recipe.PAYLOAD_TOLERANCE and not slip.slipped and seen:
+                return (f"attempt {attempt}: {m * 1e3:.0f} g (expected {expected * 1e3:.0f} g), "
+                        f"off centre {cg.offsets[-1] * 1e3:+.1f} mm")
+            why = ("slipped" if slip.slipped else f"weighs {m * 1e3:.0f} g, expected {expected * 1e3:.0f} g"
+                   if abs(err) > recipe.PAYLOAD_TOLERANCE else "the camera sees the cup left behind")
+            self.event("regrasp", f"cup grasp attempt {attempt} failed: {why}")
+            self._put_down_and_release("left", recipe.LIFT_HEIGHT)
+            xy = self.locate_cup()[:2]
+        raise StepFailed(f"could not grasp the cup in {recipe.MAX_GRASP_ATTEMPTS} attempts")
+
+    def _cup_follows_gripper(self) -> bool:
+        """Camera check after the lift: the overhead camera no longer finds a cup rim at its height on
+        the table (it would if the cup had stayed behind)."""
+        try:
+            perception.locate_cup_in_cell(self.cell)
+        except perception.NotFoundError:
+            return True
+        return False
+
+    def _retreat(self, side: str, height: float = recipe.APPROACH_HEIGHT) -> None:
+        T = grasp.tcp_pose(self.cell, side)
+        T[2, 3] += BODY_Z + height
+        self.line(side, T, f"retreating the {side} gripper")
+
+    def _put_down_and_release(self, side: str, depth: float) -> None:
+        T = grasp.tcp_pose(self.cell, side)
+        T[2, 3] += BODY_Z - depth + 0.003
+        self.line(side, T, "putting the cup back down")
+        grasp.open_gripper(self.cell, side, 0.025)
+        self._retreat(side)
+
+    # .. espresso and pitcher, at the same time
+    def espresso_and_pitcher(self) -> str:
+        cup_g = self.cell.config.cup_geometry
+        spout = self.cell.site_position("espresso_spout")
+        cup_origin = np.array([spout[0] - SPOUT_OFFSET, spout[1], spout[2] - SPOUT_GAP - cup_g.height])
+        T_cup = _pose(_yaw(math.pi), cup_origin)  # handle towards the robot, away from the machine
+        T_tcp = T_cup @ self.grips.cup
+        q = self.q()
+        q[:7] = self.ik_near("left", T_tcp, q[:7])
+        self.cm.hold("left", held_capsule(self.grips.cup, cup_g.outer_radius + 0.005, cup_g.height))
+        self.joint_move(q, "bringing the cup under the espresso spout")
+        shot = {"ml": 0.0, "k": 0}
+        target = self.scenario.espresso_ml
+
+        def dispense(servo: Servo) -> None:
+            if shot["ml"] >= target:
+                return
+            shot["ml"] = min(target, shot["ml"] + recipe.ESPRESSO_FLOW_ML_S / servo.rate)
+            shot["k"] += 1
+            if shot["k"] % 10 == 0 or shot["ml"] >= target:
+                self.cell.set_liquid("cup", shot["ml"], COFFEE_DENSITY)
+
+        self.cell.observers.append(dispense)  # type: ignore[attr-defined]
+        try:
+            pitcher_detail = self.pick_pitcher()
+            while shot["ml"] < target:
+                Servo(self.cell).hold(0.2)
+        finally:
+            self.cell.observers.remove(dispense)  # type: ignore[attr-defined]
+        m = self.payload("left")
+        expected = self.cell.vessel_mass("cup", with_liquid=False) + target * COFFEE_DENSITY * 1e-6
+        if abs(m - expected) > recipe.PAYLOAD_TOLERANCE * expected:
+            raise StepFailed(f"after the shot the cup weighs {m * 1e3:.0f} g, expected {expected * 1e3:.0f} g")
+        self.shot_ml = (m - self.cell.vessel_mass("cup", with_liquid=False)) / (COFFEE_DENSITY * 1e-6)
+        return f"espresso {self.shot_ml:.1f} ml by weight; {pitcher_detail}"
+
+    def pick_pitcher(self) -> str:
+        p = self.scenario.pitcher
+        T = _pose(_yaw(p.yaw), np.array([p.x, p.y, 0.0])) @ self.grips.pitcher
+        grasp.open_gripper(self.cell, "right", 0.025)
+        self.move_above("right", T, "moving above the pitcher handle")
+        Servo(self.cell).hold(0.3)
+        app = grasp.guarded_approach(self.cell, "right", to_body(T), clearance=recipe.APPROACH_HEIGHT)
+        if not app.reached:
+            raise StepFailed("the pitcher approach kept meeting an abnormal force")
+        closed = grasp.close_gripper(self.cell, "right")
+        if closed.outcome != "force":
+            self.event("fault detected", "the right gripper closed on nothing where the pitcher should be")
+            self._retreat("right")
+            raise StepFailed("no pitcher at its place: the gripper closed on nothing; put the milk pitcher "
+                             f"at ({p.x:.2f}, {p.y:.2f}) m and brew again")
+        T_up = grasp.tcp_pose(self.cell, "right")
+        T_up[2, 3] += BODY_Z + recipe.LIFT_HEIGHT
+        self.line("right", T_up, "lifting the pitcher")
+        m = self.payload("right")
+        empty = self.cell.vessel_mass("pitcher", with_liquid=False)  # the pitcher's specification
+        recipe.check_payload(m, "the milk pitcher")
+        if m < empty * 0.9:
+            raise StepFailed(f"the pitcher lift failed: the sensor feels {m * 1e3:.0f} g")
+        self.milk_ml = (m - empty) / (MILK_DENSITY * 1e-6)
+        self.pitcher_mass = m
+        g = self.cell.config.pitcher_geometry
+        self.cm.hold("right", held_capsule(self.grips.pitcher, g.outer_radius + 0.005, g.height))
+        return f"pitcher {m * 1e3:.0f} g, {self.milk_ml:.0f} ml of milk by weight"
+
+    # .. the pour
+    def pour(self) -> str:
+        from lattebot.latte.patterns import pattern_program
+
+        program = pattern_program(self.scenario.pattern) if not self.scenario.pattern.endswith(
+            (".svg", ".txt", ".csv")) else _drawing_program(self.scenario.pattern)
+        plan = plan_pour(program, self.milk_ml, PourStation(), espresso_ml=self.shot_ml)
+        q_start = self._pour_start(plan)
+        # The cup first, then the pitcher: their paths would cross if both went at once.
+        q = self.q()
+        q[:7] = q_start[:7]
+        self.joint_move(q, "holding the cup out for the pour")
+        self.cm.hold("left", None)  # from here the pour model keeps the pitcher clear of the cup
+        self.joint_move(q_start, "bringing the pitcher to the cup")
+        self._run_pour(plan)
+        # pitcher upright and away from the cup
+        q = self.q()
+        Tp = plan.pitcher_pose(len(plan.t) - 1, 0.0)
+        Tp[2, 3] += 0.06
+        q[7:] = self.ik_near("right", Tp @ self.grips.pitcher, q[7:])
+        self.joint_move(q, "raising the pitcher upright")
+        ex = self.executed_pour
+        return (f"poured {ex['poured_ml']:.1f} ml (planned {plan.poured[-1]:.1f}), by F/T {ex['weighed_ml']:.1f} ml; "
+                f"max flow correction {ex['max_correction_deg']:.1f} deg")
+
+    def _pour_start(self, plan: PourPlan) -> np.ndarray:
+        """Both arms' configuration at the start of the pour: for each arm, the IK branches and arm
+        angles that can follow the whole pour on time (offline, every 5th sample), then the best pair
+        that keeps the arms clear of each other and of the workcell throughout."""
+        q = self.q()
+        times = plan.t[::5]
+        options: dict[str, list] = {}
+        for side, grip, pose in (("left", self.grips.cup, plan.cup_pose), ("right", self.grips.pitcher, plan.pitcher_pose)):
+            tcp = np.array([to_body(pose(k) @ grip) for k in range(0, len(plan.t), 5)])
+            arm = yumi.arm(side)
+            found = []
+            for d in np.deg2rad(np.arange(0, 360, 20)):
+                psi = float(PREFERRED_PSI[side] + d)
+                for q0 in arm.ik(tcp[0], psi, frame="tcp"):
+                    if not arm.within_limits(q0):
+                        continue
+                    try:
+                        traj, scale = cartesian.follow_path(side, q0, times, tcp, psi=np.full(len(times), psi),
+                                                            collisions=False)
+                    except (PlanningError, LattebotError):
+                        continue
+                    if scale < 0.999:
+                        continue
+                    qa = traj.q[:, arm_slice(side)]
+                    margin = float(np.minimum(qa - arm.lower, arm.upper - qa).min())
+                    # Elbows out to the sides keep the two arms apart in front of the robot.
+                    elbow = arm.fk(qa[::25], frame=f"yumi_link_4_{side[0]}")[:, 1, 3]
+                    out = float(elbow.min() if side == "left" else -elbow.max())
+                    found.append((out + 0.1 * margin, q0, psi, qa))
+            if not found:
+                raise StepFailed(f"the {side} arm cannot follow the pour on time from the pour station")
+            options[side] = sorted(found, key=lambda f: -f[0])[:6]
+        held = dict(self.cm.held)
+        # Near the cup the capsules are too coarse (they would overlap by design): the workcell's own
+        # geometry checks the vessels against the other arm instead.
+        self.cm.hold("left", None)
+        self.cm.hold("right", None)
+        why = []
+        for _, ql, psil, qal in options["left"]:
+            for _, qr, psir, qar in options["right"]:
+                both = np.hstack([qal, qar])[::5]
+                hits = self.pour_cm.check(both)
+                if hits:
+                    why.append(hits[0][1])
+                    continue
+                sel = range(0, len(plan.t), 25)
+                clash = self.clashes(both, 1, props={"cup": np.array([plan.cup_pose(k) for k in sel]),
+                                                     "pitcher": np.array([plan.pitcher_pose(k) for k in sel])})
+                if clash is not None:
+                    why.append(clash)
+                    continue
+                self.pour_psi_left, self.pour_psi_right = psil, psir
+                self.cm.hold("right", held["right"])
+                return np.concatenate([ql, qr])
+        self.cm.hold("left", held["left"])
+        self.cm.hold("right", held["right"])
+        raise StepFailed("no pair of arm configurations keeps the arms clear of each other through the pour "
+                         f"(first problems: {'; '.join(sorted(set(why))[:3])})")
+
+    def _run_pour(self, plan: PourPlan) -> None:
+        from ruckig import InputParameter, OutputParameter, Result, Ruckig
+
+        from lattebot.latte.pitcher import stream_impact
+
+        cell, pitcher, cup = self.cell, plan.pitcher, plan.cup
+        lim = default_limits()
+        otg = Ruckig(14, 1.0 / 250.0)
+        inp, out = InputParameter(14), OutputParameter(14)
+        inp.current_position = self.q()
+        inp.current_velocity = np.zeros(14)
+        inp.current_acceleration = np.zeros(14)
+        inp.max_velocity = lim.velocity * 0.95
+        inp.max_acceleration = lim.acceleration * 0.95
+        inp.max_jerk = lim.jerk * 0.95
+        servo = Servo(cell)
+        servo.reset_to_measured()
+        arms = {s: yumi.arm(s) for s in ("left", "right")}
+        q_target = self.q()
+        psi = {"left": self.pour_psi_left, "right": self.pour_psi_right}
+        milk = self.milk_ml  # the plant's truth from here on is the sim's liquid ledger
+        milk_true = cell.liquid_ml["pitcher"]
+        cup_ml = cell.liquid_ml["cup"]
+        weigh0 = None
+        weighed = 0.0
+        alpha = 1.0 / (WEIGH_FILTER_S * 250.0)
+        filt = None
+        rec: dict[str, list] = {k: [] for k in ("t", "x", "y", "height", "flow", "cup_tilt", "target", "weighed",
+                                                "tilt_cmd")}
+        n = len(plan.t)
+        tail = 125  # 0.5 s to let the last drops fall and the flow stop
+        spilled, max_corr = 0.0, 0.0
+        import mujoco
+
+        bid = {v: mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_BODY, v) for v in ("cup", "pitcher")}
+        from lattebot.task.pour_plan import lip_local
+
+        lip_p = lip_local(pitcher)
+        level0 = float(plan.level[0])
+        dt = 1.0 / 250.0
+        from lattebot.task.pour_plan import rot_z
+
+        frame = rot_z(plan.station.frame_yaw)
+        for k in range(n + tail):
+            kk = min(k, n - 1)
+            # measured poured volume from the right wrist (tared at the start, low-passed)
+            fz = -self.force_world("right")[2] / GRAVITY
+            filt = fz if filt is None else filt + alpha * (fz - filt)
+            if k == 10:
+                weigh0 = filt
+            if weigh0 is not None:
+                weighed = (weigh0 - filt) / (MILK_DENSITY * 1e-6)
+            corr = 0.0
+            if plan.flow[kk] > 0.5 and k < n and weigh0 is not None:
+                corr = float(np.clip(FLOW_GAIN_DEG_PER_ML * (plan.poured[kk] - weighed),
+                                     -FLOW_CORRECTION_MAX_DEG, FLOW_CORRECTION_MAX_DEG))
+            max_corr = max(max_corr, abs(corr))
+            tilt_cmd = plan.pitcher_tilt[kk] + corr if k < n else stop_tilt(pitcher, milk - weighed) - 10.0
+            tilt_cmd = max(0.0, tilt_cmd)
+            T_p = to_body(plan.pitcher_pose(kk, tilt_cmd) @ self.grips.pitcher)
+            T_c = to_body(plan.cup_pose(kk) @ self.grips.cup)
+            prev = q_target.copy()
+            q_target[7:] = arms["right"].ik_nearest(T_p, q_target[7:], frame="tcp", psi=psi["right"])
+            q_target[:7] = arms["left"].ik_nearest(T_c, q_target[:7], frame="tcp", psi=psi["left"])
+            inp.target_position = q_target
+            inp.target_velocity = np.clip((q_target - prev) / dt, -0.9 * lim.velocity, 0.9 * lim.velocity) if k else np.zeros(14)
+            inp.target_acceleration = np.zeros(14)
+            res = otg.update(inp, out)
+            if res not in (Result.Working, Result.Finished):
+                raise StepFailed(f"the pour's online trajectory failed at t = {k * dt:.2f} s ({res})")
+            out.pass_to_input(inp)
+            servo.period(np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration),
+                         np.array([-0.02, -0.02]))
+            # the plant: milk leaves the real (simulated) pitcher by the pour model, at its real tilt
+            Rp = cell.data.xmat[bid["pitcher"]].reshape(3, 3)
+            tilt_true = math.degrees(math.acos(float(np.clip(Rp[2, 2], -1, 1))))
+            flow = pitcher.flow(tilt_true, milk_true) if milk_true > 0 else 0.0
+            vol = min(flow * dt, milk_true)
+            lip_w = cell.data.xpos[bid["pitcher"]] + Rp @ lip_p
+            Rc = cell.data.xmat[bid["cup"]].reshape(3, 3)
+            origin = cell.data.xpos[bid["cup"]] + Rc @ np.array([0.0, 0.0, level0])
+            level = float(cup.level_at(cup_ml))
+            surface_z = origin[2] + level - level0
+            local = frame.T @ (lip_w - origin)
+            x, y, h = float(local[0]), float(local[1]), float(lip_w[2] - surface_z)
+            cup_tilt = math.degrees(math.acos(float(np.clip(Rc[2, 2], -1, 1))))
+            if vol > 0:
+                imp = stream_impact(np.array([x]), np.array([y]), np.array([max(h, 0.0)]), np.array([flow]),
+                                    np.zeros(1), np.zeros(1), np.array([pitcher.exit_speed(flow)]))
+                r = float(cup.radius_at(level))
+                if imp.x[0] ** 2 + (imp.y[0] * math.cos(math.radians(cup_tilt))) ** 2 <= r * r:
+                    cup_ml += vol
+                else:
+                    spilled += vol
+                milk_true -= vol
+            if k % 5 == 0 or k == n + tail - 1:
+                cell.set_liquid("pitcher", max(milk_true, 0.0), MILK_DENSITY)
+                cell.set_liquid("cup", min(cup_ml, cup.brim_ml), COFFEE_DENSITY)
+            for key, v in (("t", k * dt), ("x", x), ("y", y), ("height", h), ("flow", flow), ("cup_tilt", cup_tilt),
+                           ("target", plan.poured[kk]), ("weighed", weighed), ("tilt_cmd", tilt_cmd)):
+                rec[key].append(v)
+        # settle onto the last target
+        for _ in range(250):
+            if np.abs(np.array(inp.current_velocity)).max() < 1e-6:
+                break
+            otg.update(inp, out)
+            out.pass_to_input(inp)
+            servo.period(np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration),
+                         np.array([-0.02, -0.02]))
+        poured = float(np.sum(rec["flow"]) * dt)
+        self.executed_pour = {k: np.asarray(v) for k, v in rec.items()}
+        self.executed_pour.update(poured_ml=poured, spilled_ml=spilled, weighed_ml=weighed, max_correction_deg=max_corr,
+                                  planned_ml=float(plan.poured[-1]), cup_ml=cup_ml)
+        self.report.poured_ml = round(poured, 2)
+        self.report.spilled_ml = round(spilled, 2)
+
+    # .. serve, return, home
+    def serve(self) -> str:
+        s = self._serving_spot()
+        # cup onto the coaster, handle to the guest (+x), pitcher back to its place: both arms
+        T_cup = _pose(_yaw(0.0), np.array([s[0], s[1], s[2]])) @ self.grips.cup
+        p = self.scenario.pitcher
+        T_pit = _pose(_yaw(p.yaw), np.array([p.x, p.y, 0.0])) @ self.grips.pitcher
+        q = self.q()
+        up = np.array([0.0, 0.0, recipe.APPROACH_HEIGHT])
+        q[:7] = self.ik_near("left", _shift(T_cup, up), q[:7])
+        q[7:] = self.ik_near("right", _shift(T_pit, up), q[7:])
+        self.joint_move(q, "carrying the cup to the serving spot and the pitcher to its place")
+        self.cm.hold("left", None)
+        self.cm.hold("right", None)
+        for side, T in (("left", T_cup), ("right", T_pit)):
+            self.line(side, _shift(T, np.array([0.0, 0.0, 0.002])), f"setting down the {side} arm's vessel")
+            grasp.open_gripper(self.cell, side, 0.025)
+            self._retreat(side)
+        served = self.cell.body_position("cup")
+        return f"cup served at ({served[0]:.3f}, {served[1]:.3f}) m"
+
+    def _serving_spot(self) -> np.ndarray:
+        return self.cell.body_position("serving_spot")
+
+    def home(self) -> str:
+        self.cm.hold("left", None)
+        self.cm.hold("right", None)
+        q = np.concatenate([yumi.HOME["left"], yumi.HOME["right"]])
+        self.joint_move(q, "returning home")
+        return "both arms home"
+
+    def safe_stop(self) -> None:
+        """After a failure: put down what is held where it is safe, open, go home (best effort)."""
+        try:
+            for i, side in enumerate(("left", "right")):
+                closed = grasp.gripper_command(self.cell)[i] <= 0.0005
+                if closed and self.cell.gripper_opening()[i] > 0.001:  # closed on something: it holds it
+                    self._set_down_held(side)
+                elif closed:
+                    grasp.open_gripper(self.cell, side, 0.02)
+            self.home()
+        except (LattebotError, InputError) as exc:
+            self.event("stop", f"safe stop could not finish: {exc}; the arms hold still")
+
+    def _set_down_held(self, side: str) -> None:
+        vessel = "cup" if side == "left" else "pitcher"
+        self.cm.hold(side, None)
+        pos = self.cell.body_position(vessel)
+        if pos[2] < 0.005:  # resting on the table already
+            grasp.open_gripper(self.cell, side, 0.025)
+            self._retreat(side)
+            return
+        T = grasp.tcp_pose(self.cell, side)
+        T[2, 3] += BODY_Z
+        T[2, 3] -= pos[2] - 0.002
+        self.line(side, T, f"setting the {vessel} down")
+        grasp.open_gripper(self.cell, side, 0.025)
+        self._retreat(side)
+        self.event("stop", f"the {vessel} was set down on the table at ({pos[0]:.2f}, {pos[1]:.2f}) m")
+
+    # -- the whole job
+    def run(self) -> BrewReport:
+        rep = self.report
+        try:
+            self.step("calibrate F/T", lambda: self.calibrate_ft() or "biases compensated")
+            self.step("locate cup", self._locate)
+            self.step("grasp cup", self.grasp_cup)
+            self.step("espresso + pick pitcher", self.espresso_and_pitcher)
+            self.step("pour", self.pour)
+            self.step("serve", self.serve)
+            self.step("home", self.home)
+            rep.success = True
+        except StepFailed as exc:
+            rep.failure = str(exc)
+            self.event("stop", f"aborted: {exc}")
+            self.safe_stop()
+        rep.cycle_time_s = round(self.now(), 3)
+        return rep
+
+    def _locate(self) -> str:
+        pos = self.locate_cup()
+        self.cup_xy = pos[:2]
+        self.report.cup_position_estimated = [round(float(pos[0]), 5), round(float(pos[1]), 5)]
+        d = float(np.hypot(*(pos[:2] - [self.scenario.cup.x, self.scenario.cup.y])))
+        if d > 0.01:
+            self.event("fault detected", f"the cup is {d * 100:.1f} cm from where the scenario put it; "
+                       "grasping it where the camera sees it")
+        return f"cup at ({pos[0]:.4f}, {pos[1]:.4f}) m"
+
+
+def _shift(T: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    T = T.copy()
+    T[:3, 3] += dp
+    return T
+
+
+def _drawing_program(path: str):  # type: ignore[no-untyped-def]
+    from lattebot.latte import drawing
+
+    return drawing.drawing_program(drawing.load_strokes(path))

@@ -1,0 +1,245 @@
+"""From a latte-art pour program to what the two arms do: pitcher and cup poses over time.
+
+The pour program (:mod:`lattebot.latte.program`) says where the spout lip is over the cup, how high
+above the milk surface, and how fast milk flows. The robot needs the pitcher's pose and the cup's
+pose. This module makes that translation, with the pour model (:class:`lattebot.latte.pitcher.Pitcher`)
+as the one source of how tilt turns into flow.
+
+Frames (all positions in the table frame, metres):
+
+- *pour frame*: the program's cup frame. Its origin is the centre of the liquid surface at the start
+  of the pour, the ``station`` point; its +y points from the cup towards the pitcher, which stands on
+  the robot's right (world -y), so program +y = world -y and program +x = world -x (z up).
+- *pitcher body*: origin at the centre of its bottom, +x towards the spout, z along its axis. During
+  the pour its +x points at the cup (world +y) and it tilts about world x, spout down.
+- *cup body*: origin at the centre of its bottom, z along its axis, the handle on its +x. At the pour
+  station the handle points to the robot (world -x), so the left arm holds it clear of the pitcher
+  and of the stream, which moves along y. The cup tilts about world x *through the station point* (so the pour frame stays put),
+  towards the pitcher, and is levelled as it fills, as a barista does.
+
+The program's steps are smoothed (a Gaussian of ``smoothing_s``): a barista's hand, and a robot's
+joints under jerk limits, cannot follow a ramp's corners. The pitcher tilt follows the inverse pour
+model on the smoothed flow; where the program stops the flow the pitcher rocks back 4 deg below the
+onset of flow. The flow the plan expects is then the forward model run on that tilt, so the plan's
+poured volume is what the model says this motion pours.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+
+from lattebot.errors import InputError
+from lattebot.latte.pitcher import Cup, Pitcher
+from lattebot.latte.program import PourProgram
+from lattebot.robot.geometry import rot
+
+#: Degrees below the onset of flow that the pitcher rocks back to when the program stops pouring.
+STOP_MARGIN_DEG = 4.0
+#: Planning rate of the pour (Hz): the program is resampled to this.
+PLAN_RATE = 250.0
+
+
+def rot_x(angle: float | np.ndarray) -> np.ndarray:
+    """Rotation(s) about x by ``angle`` rad: (3, 3) or (N, 3, 3)."""
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros(a.shape + (3, 3))
+    R[..., 0, 0] = 1.0
+    R[..., 1, 1], R[..., 1, 2], R[..., 2, 1], R[..., 2, 2] = c, -s, s, c
+    return R
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation about z by ``angle`` rad (3, 3)."""
+    return rot(np.array([0.0, 0.0, 1.0]), angle)
+
+
+#: Pitcher body in the world at zero tilt during the pour: spout (+x) towards world +y.
+PITCHER_YAW = math.pi / 2
+#: Cup body in the world at zero tilt during the pour: handle (+x) towards the robot (world -x), out
+#: of the way of the pitcher and of the stream's path along y.
+CUP_YAW = math.pi
+
+
+@dataclass(frozen=True)
+class PourStation:
+    """Where and how the cup is held for the pour.
+
+    ``centre``: the pour frame origin, the centre of the liquid surface at the start (table frame,
+    m). ``cup_tilt_deg``: the cup's tilt towards the pitcher at the start (deg), levelled linearly
+    with the fill until ``level_at_ml`` is in the cup. ``smoothing_s``: the Gaussian (s) that
+    rounds the program's corners."""
+
+    centre: tuple[float, float, float] = (0.40, 0.03, 0.125)
+    #: Rotation (rad) about z from the pour frame to the table frame: pi puts the pitcher on the
+    #: robot's right of the cup (program +y = world -y), -pi/2 in front of it (program +y = world +x).
+    frame_yaw: float = math.pi
+    #: Cup yaw (rad) relative to the pour frame's rotation: where its handle points.
+    cup_yaw: float = -math.pi / 2
+    cup_tilt_deg: float = 12.0
+    level_at_ml: float = 110.0
+    smoothing_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if len(self.centre) != 3 or not all(math.isfinite(v) for v in self.centre):
+            raise InputError(f"pour station centre must be three finite numbers (m), got {self.centre}")
+        if not 0.0 <= self.cup_tilt_deg <= 25.0:
+            raise InputError(f"cup tilt must be 0..25 deg (more spills the espresso), got {self.cup_tilt_deg}")
+        if not 0.02 <= self.smoothing_s <= 0.5:
+            raise InputError(f"pour smoothing must be 0.02..0.5 s, got {self.smoothing_s}")
+
+
+@dataclass(frozen=True, eq=False)
+class PourPlan:
+    """A planned pour, sampled at :data:`PLAN_RATE` (all arrays have N rows).
+
+    ``t`` (s from the start of the pour); ``lip`` (N, 3) spout lip, table frame (m); ``pitcher_R``
+    (N, 3, 3) pitcher body rotation; ``pitcher_tilt`` (deg from upright); ``cup_R`` (N, 3, 3) and
+    ``cup_origin`` (N, 3) cup body pose, table frame; ``cup_tilt`` (deg); ``flow`` (ml/s) and
+    ``poured`` (ml, cumulative) that the pour model predicts for this motion; ``level`` (m above
+    the cup bottom) of the surface; ``milk_start_ml`` in the pitcher."""
+
+    t: np.ndarray
+    lip: np.ndarray
+    pitcher_R: np.ndarray
+    pitcher_tilt: np.ndarray
+    cup_R: np.ndarray
+    cup_origin: np.ndarray
+    cup_tilt: np.ndarray
+    flow: np.ndarray
+    poured: np.ndarray
+    level: np.ndarray
+    milk_start_ml: float
+    station: PourStation
+    pitcher: Pitcher
+    cup: Cup
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def pitcher_pose(self, k: int, tilt_deg: float | None = None) -> np.ndarray:
+        """Pitcher body pose (4, 4), table frame, at sample k; ``tilt_deg`` overrides the tilt
+        about the lip (the flow controller's correction)."""
+        R = self.pitcher_R[k] if tilt_deg is None else pitcher_rotation(tilt_deg, self.station.frame_yaw)
+        return _pose(R, self.lip[k] - R @ lip_local(self.pitcher))
+
+    def cup_pose(self, k: int) -> np.ndarray:
+        """Cup body pose (4, 4), table frame, at sample k."""
+        return _pose(self.cup_R[k], self.cup_origin[k])
+
+
+def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
+def lip_local(pitcher: Pitcher) -> np.ndarray:
+    """The spout lip in the pitcher body frame (m): at the rim, on the spout side."""
+    return np.array([pitcher.radius, 0.0, pitcher.height])
+
+
+def spout_direction(frame_yaw: float) -> np.ndarray:
+    """Horizontal unit vector (table frame) from the pitcher towards the cup: the pour frame's -y."""
+    return rot_z(frame_yaw) @ np.array([0.0, -1.0, 0.0])
+
+
+def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotations (N, 3, 3) by ``angle`` (N,) rad about a fixed unit ``axis`` (Rodrigues)."""
+    a = np.atleast_1d(np.asarray(angle, dtype=float))
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    s, c = np.sin(a)[:, None, None], np.cos(a)[:, None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def pitcher_rotation(tilt_deg: float | np.ndarray, frame_yaw: float = math.pi) -> np.ndarray:
+    """Pitcher body rotation at the pour: spout (+x) towards the cup, tilted spout-down by ``tilt_deg``."""
+    s = spout_direction(frame_yaw)
+    axis = np.cross(np.array([0.0, 0.0, 1.0]), s)  # spout down = a positive turn about z x s
+    yaw = math.atan2(s[1], s[0])
+    R = _axis_rotation(axis, np.deg2rad(tilt_deg)) @ rot_z(yaw)
+    return R[0] if np.ndim(tilt_deg) == 0 else R
+
+
+def stop_tilt(pitcher: Pitcher, milk_ml: float) -> float:
+    """The tilt (deg) :data:`STOP_MARGIN_DEG` below the onset of flow with ``milk_ml`` in the pitcher."""
+    return max(0.0, pitcher.tilt_for_flow(0.05, milk_ml) - STOP_MARGIN_DEG)
+
+
+def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation = PourStation(),
+              pitcher: Pitcher | None = None, cup: Cup | None = None, espresso_ml: float | None = None) -> PourPlan:
+    """Turn a pour program into pitcher and cup poses (see the module docstring).
+
+    ``milk_start_ml``: milk in the pitcher when the pour starts (ml, as weighed). ``espresso_ml``
+    (default the cup model's) is in the cup already. Raises :class:`InputError` if the pitcher
+    cannot hold or pour the program."""
+    pitcher = pitcher or Pitcher()
+    cup = cup or Cup()
+    if espresso_ml is not None:
+        cup = Cup(cup.bottom_radius, cup.rim_radius, cup.depth, float(espresso_ml))
+    if not (math.isfinite(milk_start_ml) and 0 < milk_start_ml <= pitcher.capacity_ml):
+        raise InputError(f"milk in the pitcher must be in (0, {pitcher.capacity_ml:.0f}] ml, got {milk_start_ml}")
+    if program.volume_ml > milk_start_ml - 20.0:
+        raise InputError(f"the pour program pours {program.volume_ml:.0f} ml but the pitcher holds only "
+                         f"{milk_start_ml:.0f} ml (20 ml stay behind); pour less or fill the pitcher")
+    n = int(math.floor(program.duration * PLAN_RATE)) + 1
+    t = np.arange(n) / PLAN_RATE
+    s = program.at(program.t[0] + t)
+    sigma = station.smoothing_s * PLAN_RATE
+    smooth = lambda a: gaussian_filter1d(np.asarray(a, dtype=float), sigma, mode="nearest")  # noqa: E731
+    x, y, height = smooth(s["x"]), smooth(s["y"]), smooth(s["height"])
+    flow_wanted = np.maximum(smooth(s["flow"]), 0.0)
+    # Tilt for the wanted flow, with the milk the program has poured so far.
+    dt = 1.0 / PLAN_RATE
+    wanted_poured = np.concatenate([[0.0], np.cumsum(0.5 * (flow_wanted[1:] + flow_wanted[:-1]) * dt)])
+    tilt = np.empty(n)
+    for k in range(n):
+        milk = milk_start_ml - wanted_poured[k]
+        tilt[k] = pitcher.tilt_for_flow(flow_wanted[k], milk) if flow_wanted[k] > 0.05 else stop_tilt(pitcher, milk)
+    tilt = smooth(tilt)
+    # What that motion pours, by the forward model.
+    flow = np.empty(n)
+    poured = np.empty(n)
+    milk = milk_start_ml
+    total = 0.0
+    for k in range(n):
+        flow[k] = pitcher.flow(tilt[k], milk)
+        poured[k] = total
+        total += flow[k] * dt
+        milk -= flow[k] * dt
+    level = cup.level_at(cup.espresso_ml + poured)
+    if cup.espresso_ml + total > cup.brim_ml:
+        raise InputError(f"the pour would fill the cup to {cup.espresso_ml + total:.0f} ml, over its "
+                         f"{cup.brim_ml:.0f} ml brim")
+    centre = np.asarray(station.centre, dtype=float)
+    # The pour frame to the table frame: a turn of frame_yaw about z.
+    F = rot_z(station.frame_yaw)
+    xy = np.column_stack([x, y, np.zeros(n)]) @ F.T
+    lip = np.column_stack([centre[0] + xy[:, 0], centre[1] + xy[:, 1], centre[2] + (level - level[0]) + height])
+    fill = np.clip((cup.espresso_ml + poured - cup.espresso_ml) / max(station.level_at_ml - cup.espresso_ml, 1.0), 0, 1)
+    cup_tilt = smooth(station.cup_tilt_deg * (1.0 - fill))
+    # Tilt the cup about a horizontal axis through the station point, its rim lowering on the pitcher's side.
+    s_dir = spout_direction(station.frame_yaw)
+    cup_axis = -np.cross(np.array([0.0, 0.0, 1.0]), s_dir)
+    cup_R = _axis_rotation(cup_axis, np.deg2rad(cup_tilt)) @ rot_z(station.frame_yaw + station.cup_yaw)
+    bottom_to_centre = np.array([0.0, 0.0, float(level[0])])
+    cup_origin = centre - cup_R @ bottom_to_centre
+    return PourPlan(t, lip, pitcher_rotation(tilt, station.frame_yaw), tilt, cup_R, cup_origin, cup_tilt, flow, poured, level,
+                    float(milk_start_ml), station, pitcher, cup)
+
+
+def lowest_rim_margin(plan: PourPlan) -> float:
+    """Smallest height (m) of the cup's lowest rim point above the liquid surface over the pour:
+    negative means the tilted cup spills."""
+    a = np.linspace(0.0, 2 * math.pi, 72, endpoint=False)
+    rim = np.stack([plan.cup.rim_radius * np.cos(a), plan.cup.rim_radius * np.sin(a),
+                    np.full_like(a, plan.cup.depth)], axis=1)
+    rim_z = np.einsum("nij,kj->nki", plan.cup_R, rim)[..., 2].min(axis=1) + plan.cup_origin[:, 2]
+    surface_z = plan.station.centre[2] + (plan.level - plan.level[0])
+    return float((rim_z - surface_z).min())
