@@ -33,10 +33,16 @@ from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_COG, SMART_GRIPPER_MASS
 from lattebot.sim import grasp, perception
-from lattebot.sim.run import RunConfig, Servo, execute
+from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
 from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
 from lattebot.task import recipe
 from lattebot.task.pour_plan import PourPlan, PourStation, plan_pour, stop_tilt
+from lattebot.task.pour_plan import LEAD_IN_S, spout_direction
+
+
+def pour_plan_spout(plan: PourPlan) -> np.ndarray:
+    """Horizontal direction (table frame) from the pitcher towards the cup at this plan's pour."""
+    return spout_direction(plan.station.frame_yaw)
 from lattebot.task.recipe import BrewReport, Event, StepRecord
 from lattebot.task.scenario import Placement, Scenario
 
@@ -44,6 +50,18 @@ from lattebot.task.scenario import Placement, Scenario
 BODY_Z = 0.1
 #: Tool pointing down, fingers closing along the prop's y axis (rotation in the prop's frame).
 DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+#: Tool pointing along the prop's +x (horizontal), fingers closing along its y, tool y up.
+BEHIND = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+#: Lean of the cup grip about the closing axis (rad), and dip of the pitcher grip below horizontal.
+CUP_GRIP_LEAN = math.radians(30.0)
+PITCHER_GRIP_DIP = math.radians(40.0)
+#: Milk the pitcher holds beyond what the recipe pours (ml): a pitcher cannot pour itself empty.
+MILK_RESERVE_ML = 60.0
+
+
+def _rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 #: Cartesian limits of the approach, lift and place lines (m/s, m/s^2, m/s^3; rad/s ...). The seed's
 #: CoppeliaSim values (0.13 m/s^2, 0.1 m/s^3) make a 7 cm line take 2.5 s; these are still well
 #: inside what the joints allow, which every line is checked against.
@@ -57,14 +75,25 @@ SPOUT_GAP = 0.06
 SPOUT_OFFSET = 0.02
 #: Gain of the pour's flow controller: tilt correction per ml of poured-volume error (deg/ml),
 #: and its bound (deg).
-FLOW_GAIN_DEG_PER_ML = 0.6
-FLOW_CORRECTION_MAX_DEG = 6.0
+FLOW_GAIN_DEG_PER_ML = 0.15
+FLOW_CORRECTION_MAX_DEG = 4.0
 #: Time constant of the F/T low-pass filter used to weigh the pour (s).
-WEIGH_FILTER_S = 0.15
+WEIGH_FILTER_S = 0.3
+#: The pour's setpoint at which the wrist sensor is tared: at rest, before the lead-in ends.
+TARE_SAMPLE = int(round((LEAD_IN_S - 0.1) * 250))
 
 
 #: Robot-to-environment distance below which a planned pose counts as a clash (m).
 CLASH_MARGIN = 0.0
+
+
+#: Where the pour happens: the pitcher on the cup's right (world -y), the cup's handle towards the robot
+#: (world -x), out of the stream's path along y.
+POUR_STATION = PourStation(centre=(0.40, 0.05, 0.15), frame_yaw=math.pi, cup_yaw=0.0)
+
+
+#: Handle directions tried, in order, when the cup is served (rad): to the guest's side first.
+SERVE_YAWS = tuple(math.radians(a) for a in (180, 135, -135, 90, -90, 45, -45, 0))
 
 
 class StepFailed(LattebotError):
@@ -147,9 +176,14 @@ class Grips:
 
     @classmethod
     def of(cls, cell: Workcell) -> "Grips":
-        # The fingers reach over the cup handle's bar; the TCP is 15 mm above its centre.
+        # Cup: the fingers reach over the handle's bar from above, the TCP 15 mm above its centre,
+        # the tool leaning CUP_GRIP_LEAN towards the cup so the wrist stands outside the cup.
         cup = site_in_body(cell, "cup_handle") + [0.0, 0.0, 0.015]
-        return cls(_pose(DOWN, cup), _pose(DOWN, site_in_body(cell, "pitcher_handle")))
+        # Pitcher: from behind the handle, the tool pointing at the pitcher PITCHER_GRIP_DIP below
+        # horizontal. Tilting the pitcher to pour then turns the wrist about the grip instead of
+        # swinging it over the cup, as a grip from above would.
+        return cls(_pose(DOWN @ _rot_x(CUP_GRIP_LEAN), cup),
+                   _pose(BEHIND @ _rot_x(PITCHER_GRIP_DIP), site_in_body(cell, "pitcher_handle")))
 
 
 def held_capsule(grip: np.ndarray, radius: float, height: float) -> Capsule:
@@ -178,6 +212,7 @@ class Brew:
             if hasattr(scenario, name) and name in {x.name for x in dataclasses.fields(SceneConfig)}:
                 extra[name] = getattr(scenario, name)
         self.config = SceneConfig(visual_meshes=visual_meshes, cup=true_cup, pitcher=scenario.pitcher,
+                                  pitcher_milk_ml=scenario.milk_ml + MILK_RESERVE_ML,
                                   ft=FTConfig(force_bias=bias, seed=scenario.seed), **extra)
         self.cell = Workcell.build(self.config)
         self._inject_faults()
@@ -355,6 +390,9 @@ class Brew:
                                           gripper=grasp.gripper_command(self.cell), collisions=self.cm)
         except PlanningError as exc:
             raise StepFailed(f"cannot plan {what}: {exc}") from None
+        clash = self.clashes(traj.q)
+        if clash is not None:
+            raise StepFailed(f"cannot plan {what}: {clash}")
         self._execute(traj, what, on_setpoint)
 
     def ik_near(self, side: str, T_table: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
@@ -365,7 +403,11 @@ class Brew:
         best, best_cost = None, np.inf
         for d in np.deg2rad([0, 15, -15, 30, -30, 45, -45, 60, -60, 90, -90, 120, -120, 180]):
             psi = PREFERRED_PSI[side] + d
-            for q in arm.ik(T, psi, frame="tcp"):
+            try:
+                solutions = arm.ik(T, psi, frame="tcp")
+            except LattebotError:  # out of reach at this arm angle
+                continue
+            for q in solutions:
                 margin = float(np.minimum(q - arm.lower, arm.upper - q).min())
                 if margin < 0.08:
                     continue
@@ -548,6 +590,11 @@ class Brew:
         if abs(m - expected) > recipe.PAYLOAD_TOLERANCE * expected:
             raise StepFailed(f"after the shot the cup weighs {m * 1e3:.0f} g, expected {expected * 1e3:.0f} g")
         self.shot_ml = (m - self.cell.vessel_mass("cup", with_liquid=False)) / (COFFEE_DENSITY * 1e-6)
+        # Draw the cup straight out from under the group head before going anywhere else.
+        T = grasp.tcp_pose(self.cell, "left")
+        T[2, 3] += BODY_Z
+        T[0, 3] -= 0.12
+        self.line("left", T, "drawing the cup out from under the spout")
         return f"espresso {self.shot_ml:.1f} ml by weight; {pitcher_detail}"
 
     def pick_pitcher(self) -> str:
@@ -585,7 +632,7 @@ class Brew:
 
         program = pattern_program(self.scenario.pattern) if not self.scenario.pattern.endswith(
             (".svg", ".txt", ".csv")) else _drawing_program(self.scenario.pattern)
-        plan = plan_pour(program, self.milk_ml, PourStation(), espresso_ml=self.shot_ml)
+        plan = plan_pour(program, self.milk_ml, POUR_STATION, espresso_ml=self.shot_ml)
         q_start = self._pour_start(plan)
         # The cup first, then the pitcher: their paths would cross if both went at once.
         q = self.q()
@@ -595,11 +642,24 @@ class Brew:
         self.joint_move(q_start, "bringing the pitcher to the cup")
         self._run_pour(plan)
         # pitcher upright and away from the cup
+        # Back away from the cup along the pour direction, then stand the pitcher upright. The
+        # capsules are too coarse this close to the cup: the workcell's meshes check these moves.
+        pitcher_capsule = self.cm.held["right"]
+        self.cm.hold("right", None)
+        away = -pour_plan_spout(plan)
+        Tp = plan.pitcher_pose(len(plan.t) - 1, max(0.0, float(plan.pitcher_tilt[-1]) - 25.0))
+        Tp[:3, 3] += 0.08 * away + np.array([0.0, 0.0, 0.04])
         q = self.q()
-        Tp = plan.pitcher_pose(len(plan.t) - 1, 0.0)
-        Tp[2, 3] += 0.06
         q[7:] = self.ik_near("right", Tp @ self.grips.pitcher, q[7:])
-        self.joint_move(q, "raising the pitcher upright")
+        self.joint_move(q, "backing the pitcher away from the cup")
+        Tp = plan.pitcher_pose(len(plan.t) - 1, 0.0)
+        Tp[:3, 3] += 0.12 * away + np.array([0.0, 0.0, 0.06])
+        q = self.q()
+        q[7:] = self.ik_near("right", Tp @ self.grips.pitcher, q[7:])
+        self.joint_move(q, "standing the pitcher upright")
+        self.cm.hold("right", pitcher_capsule)
+        cup_g = self.cell.config.cup_geometry
+        self.cm.hold("left", held_capsule(self.grips.cup, cup_g.outer_radius + 0.005, cup_g.height))
         ex = self.executed_pour
         return (f"poured {ex['poured_ml']:.1f} ml (planned {plan.poured[-1]:.1f}), by F/T {ex['weighed_ml']:.1f} ml; "
                 f"max flow correction {ex['max_correction_deg']:.1f} deg")
@@ -691,13 +751,15 @@ class Brew:
         alpha = 1.0 / (WEIGH_FILTER_S * 250.0)
         filt = None
         rec: dict[str, list] = {k: [] for k in ("t", "x", "y", "height", "flow", "cup_tilt", "target", "weighed",
-                                                "tilt_cmd")}
+                                                "tilt_cmd", "cup_in_hand", "pitcher_in_hand", "contact", "fz")}
+
         n = len(plan.t)
         tail = 125  # 0.5 s to let the last drops fall and the flow stop
         spilled, max_corr = 0.0, 0.0
         import mujoco
 
         bid = {v: mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_BODY, v) for v in ("cup", "pitcher")}
+        tcp_site = {s: mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_SITE, f"tcp_{s[0]}") for s in ("left", "right")}
         from lattebot.task.pour_plan import lip_local
 
         lip_p = lip_local(pitcher)
@@ -709,9 +771,12 @@ class Brew:
         for k in range(n + tail):
             kk = min(k, n - 1)
             # measured poured volume from the right wrist (tared at the start, low-passed)
-            fz = -self.force_world("right")[2] / GRAVITY
+            # The payload's weight from the vertical force (bias compensated, low-passed). Taking the
+            # TCP's measured acceleration out (m (g - a)) made it worse: the tilting pitcher's centre
+            # of mass does not move with the TCP.
+            fz = -float(self.force_world("right")[2]) / GRAVITY
             filt = fz if filt is None else filt + alpha * (fz - filt)
-            if k == 10:
+            if k == TARE_SAMPLE:
                 weigh0 = filt
             if weigh0 is not None:
                 weighed = (weigh0 - filt) / (MILK_DENSITY * 1e-6)
@@ -720,22 +785,32 @@ class Brew:
                 corr = float(np.clip(FLOW_GAIN_DEG_PER_ML * (plan.poured[kk] - weighed),
                                      -FLOW_CORRECTION_MAX_DEG, FLOW_CORRECTION_MAX_DEG))
             max_corr = max(max_corr, abs(corr))
-            tilt_cmd = plan.pitcher_tilt[kk] + corr if k < n else stop_tilt(pitcher, milk - weighed) - 10.0
+            if k < n:
+                tilt_cmd = plan.pitcher_tilt[kk] + corr
+            else:  # rock the pitcher back below the onset of flow over the tail
+                back = plan.pitcher_tilt[-1] - 12.0
+                tilt_cmd = plan.pitcher_tilt[-1] + (back - plan.pitcher_tilt[-1]) * min(1.0, (k - n + 1) / (0.6 * tail))
             tilt_cmd = max(0.0, tilt_cmd)
             T_p = to_body(plan.pitcher_pose(kk, tilt_cmd) @ self.grips.pitcher)
             T_c = to_body(plan.cup_pose(kk) @ self.grips.cup)
             prev = q_target.copy()
-            q_target[7:] = arms["right"].ik_nearest(T_p, q_target[7:], frame="tcp", psi=psi["right"])
-            q_target[:7] = arms["left"].ik_nearest(T_c, q_target[:7], frame="tcp", psi=psi["left"])
+            try:
+                q_target[7:] = arms["right"].ik_nearest(T_p, q_target[7:], frame="tcp", psi=psi["right"])
+                q_target[:7] = arms["left"].ik_nearest(T_c, q_target[:7], frame="tcp", psi=psi["left"])
+            except LattebotError as exc:
+                raise StepFailed(f"the pour left the arms' reach at t = {k * dt:.2f} s (pitcher tilt "
+                                 f"{tilt_cmd:.1f} deg): {exc}") from None
             inp.target_position = q_target
             inp.target_velocity = np.clip((q_target - prev) / dt, -0.9 * lim.velocity, 0.9 * lim.velocity) if k else np.zeros(14)
             inp.target_acceleration = np.zeros(14)
-            res = otg.update(inp, out)
-            if res not in (Result.Working, Result.Finished):
-                raise StepFailed(f"the pour's online trajectory failed at t = {k * dt:.2f} s ({res})")
-            out.pass_to_input(inp)
-            servo.period(np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration),
-                         np.array([-0.02, -0.02]))
+            q_new, qd_new, qdd_new = _online_step(otg, inp, out, k * dt)
+            servo.period(q_new, qd_new, qdd_new, np.array([-0.02, -0.02]))
+            worst, over = unexpected_contacts(cell, RunConfig().contact_limit)
+            if over:
+                a, b_, f = max(over, key=lambda x: x[2])
+                raise StepFailed(f"unexpected contact during the pour: {a} touched {b_} with {f:.1f} N "
+                                 f"at t = {k * dt:.2f} s")
+            fz_raw = float(self.force_world("right")[2])
             # the plant: milk leaves the real (simulated) pitcher by the pour model, at its real tilt
             Rp = cell.data.xmat[bid["pitcher"]].reshape(3, 3)
             tilt_true = math.degrees(math.acos(float(np.clip(Rp[2, 2], -1, 1))))
@@ -749,6 +824,12 @@ class Brew:
             local = frame.T @ (lip_w - origin)
             x, y, h = float(local[0]), float(local[1]), float(lip_w[2] - surface_z)
             cup_tilt = math.degrees(math.acos(float(np.clip(Rc[2, 2], -1, 1))))
+            # How far each vessel has turned in its gripper (deg): the grips are friction grips.
+            in_hand = []
+            for side, grip, R_v in (("left", self.grips.cup, Rc), ("right", self.grips.pitcher, Rp)):
+                R_tcp = cell.data.site_xmat[tcp_site[side]].reshape(3, 3)
+                R_rel = (R_tcp @ grip[:3, :3].T).T @ R_v
+                in_hand.append(math.degrees(math.acos(float(np.clip((np.trace(R_rel) - 1) / 2, -1, 1)))))
             if vol > 0:
                 imp = stream_impact(np.array([x]), np.array([y]), np.array([max(h, 0.0)]), np.array([flow]),
                                     np.zeros(1), np.zeros(1), np.array([pitcher.exit_speed(flow)]))
@@ -762,16 +843,16 @@ class Brew:
                 cell.set_liquid("pitcher", max(milk_true, 0.0), MILK_DENSITY)
                 cell.set_liquid("cup", min(cup_ml, cup.brim_ml), COFFEE_DENSITY)
             for key, v in (("t", k * dt), ("x", x), ("y", y), ("height", h), ("flow", flow), ("cup_tilt", cup_tilt),
-                           ("target", plan.poured[kk]), ("weighed", weighed), ("tilt_cmd", tilt_cmd)):
+                           ("target", plan.poured[kk]), ("weighed", weighed), ("tilt_cmd", tilt_cmd),
+                           ("cup_in_hand", in_hand[0]), ("pitcher_in_hand", in_hand[1]), ("contact", worst),
+                           ("fz", fz_raw)):
                 rec[key].append(v)
         # settle onto the last target
         for _ in range(250):
             if np.abs(np.array(inp.current_velocity)).max() < 1e-6:
                 break
-            otg.update(inp, out)
-            out.pass_to_input(inp)
-            servo.period(np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration),
-                         np.array([-0.02, -0.02]))
+            q_new, qd_new, qdd_new = _online_step(otg, inp, out, (n + tail) * dt)
+            servo.period(q_new, qd_new, qdd_new, np.array([-0.02, -0.02]))
         poured = float(np.sum(rec["flow"]) * dt)
         self.executed_pour = {k: np.asarray(v) for k, v in rec.items()}
         self.executed_pour.update(poured_ml=poured, spilled_ml=spilled, weighed_ml=weighed, max_correction_deg=max_corr,
@@ -781,24 +862,54 @@ class Brew:
 
     # .. serve, return, home
     def serve(self) -> str:
-        s = self._serving_spot()
-        # cup onto the coaster, handle to the guest (+x), pitcher back to its place: both arms
-        T_cup = _pose(_yaw(0.0), np.array([s[0], s[1], s[2]])) @ self.grips.cup
+        """The pitcher back to its place first (it is between the cup and the serving spot), then
+        the cup onto the coaster with the first handle direction the left arm can set it down with."""
         p = self.scenario.pitcher
         T_pit = _pose(_yaw(p.yaw), np.array([p.x, p.y, 0.0])) @ self.grips.pitcher
-        q = self.q()
         up = np.array([0.0, 0.0, recipe.APPROACH_HEIGHT])
-        q[:7] = self.ik_near("left", _shift(T_cup, up), q[:7])
+        q = self.q()
         q[7:] = self.ik_near("right", _shift(T_pit, up), q[7:])
-        self.joint_move(q, "carrying the cup to the serving spot and the pitcher to its place")
-        self.cm.hold("left", None)
-        self.cm.hold("right", None)
-        for side, T in (("left", T_cup), ("right", T_pit)):
-            self.line(side, _shift(T, np.array([0.0, 0.0, 0.002])), f"setting down the {side} arm's vessel")
-            grasp.open_gripper(self.cell, side, 0.025)
-            self._retreat(side)
+        self.joint_move(q, "carrying the pitcher back to its place")
+        self._set_down("right", T_pit, "pitcher")
+        q = self.q()
+        q[7:] = yumi.HOME["right"]
+        self.joint_move(q, "taking the right arm home, out of the cup's way")
+        s = self._serving_spot()
+        q = self.q()
+        for yaw in SERVE_YAWS:
+            T_cup = _pose(_yaw(yaw), np.array([s[0], s[1], s[2]])) @ self.grips.cup
+            capsule = self.cm.held["left"]
+            try:
+                q[:7] = self.ik_near("left", _shift(T_cup, up), q[:7])
+                self.cm.hold("left", None)  # on the table the cup's capsule would touch it by design
+                self.ik_near("left", T_cup, q[:7])
+                break
+            except StepFailed:
+                continue
+            finally:
+                self.cm.hold("left", capsule)
+        else:
+            raise StepFailed(f"the left arm cannot set the cup down at the serving spot ({s[0]:.2f}, {s[1]:.2f}) m")
+        self.joint_move(q, "carrying the cup to the serving spot")
+        self._set_down("left", T_cup, "cup")
         served = self.cell.body_position("cup")
-        return f"cup served at ({served[0]:.3f}, {served[1]:.3f}) m"
+        tilt = math.degrees(math.acos(float(np.clip(self._body_z("cup")[2], -1, 1))))
+        if tilt > 10.0:
+            raise StepFailed(f"the cup stands {tilt:.0f} deg off upright at the serving spot")
+        return f"cup served at ({served[0]:.3f}, {served[1]:.3f}) m, {tilt:.1f} deg from upright"
+
+    def _body_z(self, name: str) -> np.ndarray:
+        import mujoco
+
+        b = mujoco.mj_name2id(self.cell.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        return self.cell.data.xmat[b].reshape(3, 3)[:, 2].copy()
+
+    def _set_down(self, side: str, T_grasp: np.ndarray, what: str) -> None:
+        """Lower a held vessel onto the table (its grasp pose there, 2 mm above), release, retreat."""
+        self.cm.hold(side, None)  # near the table the meshes check the vessel, not its capsule
+        self.line(side, _shift(T_grasp, np.array([0.0, 0.0, 0.002])), f"setting the {what} down")
+        grasp.open_gripper(self.cell, side, 0.025)
+        self._retreat(side)
 
     def _serving_spot(self) -> np.ndarray:
         return self.cell.body_position("serving_spot")
@@ -813,7 +924,10 @@ class Brew:
     def safe_stop(self) -> None:
         """After a failure: put down what is held where it is safe, open, go home (best effort)."""
         try:
-            for i, side in enumerate(("left", "right")):
+            # The capsules are too coarse this close to the other vessel; the meshes still check.
+            self.cm.hold("left", None)
+            self.cm.hold("right", None)
+            for i, side in reversed(list(enumerate(("left", "right")))):
                 closed = grasp.gripper_command(self.cell)[i] <= 0.0005
                 if closed and self.cell.gripper_opening()[i] > 0.001:  # closed on something: it holds it
                     self._set_down_held(side)
@@ -867,6 +981,26 @@ class Brew:
             self.event("fault detected", f"the cup is {d * 100:.1f} cm from where the scenario put it; "
                        "grasping it where the camera sees it")
         return f"cup at ({pos[0]:.4f}, {pos[1]:.4f}) m"
+
+
+def _online_step(otg, inp, out, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """One cycle of Ruckig's online trajectory generation; returns the next (q, qd, qdd)."""
+    from ruckig import Result, RuckigError
+
+    try:
+        res = otg.update(inp, out)
+    except RuckigError:
+        # Ruckig cannot time a step of round-off size (1e-12 rad): then the arms are there already.
+        gap = np.abs(np.array(inp.target_position) - np.array(inp.current_position)).max()
+        if gap > 1e-7 or np.abs(np.array(inp.current_velocity)).max() > 1e-6:
+            raise StepFailed(f"the pour's online trajectory failed at t = {t:.2f} s") from None
+        q = np.array(inp.target_position)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = q, np.zeros(len(q)), np.zeros(len(q))
+        return q, np.zeros(len(q)), np.zeros(len(q))
+    if res not in (Result.Working, Result.Finished):
+        raise StepFailed(f"the pour's online trajectory failed at t = {t:.2f} s ({res})")
+    out.pass_to_input(inp)
+    return np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration)
 
 
 def _shift(T: np.ndarray, dp: np.ndarray) -> np.ndarray:

@@ -41,6 +41,9 @@ from lattebot.robot.geometry import rot
 STOP_MARGIN_DEG = 4.0
 #: Planning rate of the pour (Hz): the program is resampled to this.
 PLAN_RATE = 250.0
+#: The plan starts this long (s) before the program, spout in place and the pitcher held just below
+#: the onset of flow: the arms arrive without pouring, and the wrist sensor is tared at rest.
+LEAD_IN_S = 1.0
 
 
 def rot_x(angle: float | np.ndarray) -> np.ndarray:
@@ -188,9 +191,11 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
     if program.volume_ml > milk_start_ml - 20.0:
         raise InputError(f"the pour program pours {program.volume_ml:.0f} ml but the pitcher holds only "
                          f"{milk_start_ml:.0f} ml (20 ml stay behind); pour less or fill the pitcher")
-    n = int(math.floor(program.duration * PLAN_RATE)) + 1
+    lead = int(round(LEAD_IN_S * PLAN_RATE))
+    n = int(math.floor(program.duration * PLAN_RATE)) + 1 + lead
     t = np.arange(n) / PLAN_RATE
-    s = program.at(program.t[0] + t)
+    s = program.at(program.t[0] + np.maximum(t - LEAD_IN_S, 0.0))
+    s["flow"] = np.where(t < LEAD_IN_S, 0.0, s["flow"])
     sigma = station.smoothing_s * PLAN_RATE
     smooth = lambda a: gaussian_filter1d(np.asarray(a, dtype=float), sigma, mode="nearest")  # noqa: E731
     x, y, height = smooth(s["x"]), smooth(s["y"]), smooth(s["height"])

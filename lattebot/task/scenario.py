@@ -43,6 +43,8 @@ RANDOM_CUP_Y = (0.05, 0.20)
 #: Used for the reachability check.
 GRASP_HEIGHT = {"cup": 0.05, "pitcher": 0.08}
 #: Which arm handles which prop (the seed's split: left holds the cup, right pours).
+#: The cup's default yaw (rad): its handle points at the robot, where the left arm takes it best.
+CUP_YAW_DEFAULT = float(np.pi)
 ARM_FOR = {"cup": "left", "pitcher": "right"}
 
 
@@ -235,7 +237,7 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     seed = cup_t.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"cup.seed must be a non-negative integer, got {seed!r}")
-    cup_yaw = _number(cup_t, "yaw", "cup", -np.pi, np.pi, 0.0)
+    cup_yaw = _number(cup_t, "yaw", "cup", -np.pi, np.pi, CUP_YAW_DEFAULT)
     cup_pos = cup_t.get("position", [0.40, 0.12])
     random_cup = cup_pos == "random"
     if random_cup:
