@@ -100,7 +100,7 @@ def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict
         ok, why = rendering_available()
         if not ok:
             raise InputError(f"video.mp4 needs offscreen rendering ({why}); use --no-video")
-        writer = VideoWriter(b.cell, out / "video.mp4", cameras=("front", "overhead"), width=480, height=360, fps=15)
+        writer = VideoWriter(b.cell, out / "video.mp4", cameras=("front", "overhead"), width=480, height=352, fps=15)
         b.log.video = writer
     rep = b.run()
     if bar is not None:
@@ -165,9 +165,16 @@ def _latte(b, rep, out: Path, progress: bool) -> list[str]:  # type: ignore[no-u
     """The latte-art simulation of the executed pour (the pitcher's measured motion and flow)."""
     from lattebot.latte import output
     from lattebot.latte.program import PourProgram
+    from lattebot.task.recipe import Event
 
     ex = b.executed_pour
-    program = PourProgram(t=ex["t"], x=ex["x"], y=ex["y"], height=np.clip(ex["height"], 0.0, None),
+    lowest = float(np.min(ex["height"]))
+    rep.extra["lowest_spout_height_m"] = round(lowest, 4)
+    if lowest < 0.001:
+        rep.events.append(Event(round(rep.cycle_time_s, 3), "warning",
+                                f"the spout's lip reached {lowest * 1e3:.1f} mm from the milk surface (it touched "
+                                "the milk); the latte simulation holds it 1 mm above"))
+    program = PourProgram(t=ex["t"], x=ex["x"], y=ex["y"], height=np.clip(ex["height"], 0.001, None),
                           flow=np.clip(ex["flow"], 0.0, None), cup_tilt=ex["cup_tilt"], has_tilt=True)
     rec = output.pour(program, out, source=f"executed pour ({rep.pattern})", video=False, progress=progress)
     (out / "pour.csv").rename(out / "executed_pour.csv")

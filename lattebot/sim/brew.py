@@ -75,8 +75,11 @@ SPOUT_GAP = 0.06
 SPOUT_OFFSET = 0.02
 #: Gain of the pour's flow controller: tilt correction per ml of poured-volume error (deg/ml),
 #: and its bound (deg).
-FLOW_GAIN_DEG_PER_ML = 0.15
-FLOW_CORRECTION_MAX_DEG = 4.0
+FLOW_GAIN_DEG_PER_ML = 0.05
+#: Integral gain (deg per ml s): the steady part of the error (a pitcher that sags in the grip pours
+#: more than its commanded tilt says) is learnt slowly; a faster loop rings with the 0.3 s filter.
+FLOW_INTEGRAL_DEG_PER_ML_S = 0.03
+FLOW_CORRECTION_MAX_DEG = 6.0
 #: Time constant of the F/T low-pass filter used to weigh the pour (s).
 WEIGH_FILTER_S = 0.3
 #: The pour's setpoint at which the wrist sensor is tared: at rest, before the lead-in ends.
@@ -94,6 +97,13 @@ POUR_STATION = PourStation(centre=(0.40, 0.05, 0.15), frame_yaw=math.pi, cup_yaw
 
 #: Handle directions tried, in order, when the cup is served (rad): to the guest's side first.
 SERVE_YAWS = tuple(math.radians(a) for a in (180, 135, -135, 90, -90, 45, -45, 0))
+
+
+#: The joint limits the brew plans with: 95 % of the acceleration and 90 % of the jerk limits, so
+#: that the whole job's 250 Hz servo references (resampled, joined step to step) stay inside the
+#: full limits that the report checks.
+PLANNING_LIMITS = dataclasses.replace(default_limits(), acceleration=default_limits().acceleration * 0.95,
+                                      jerk=default_limits().jerk * 0.9)
 
 
 class StepFailed(LattebotError):
@@ -337,7 +347,7 @@ class Brew:
     def joint_move(self, q_goal: np.ndarray, what: str, on_setpoint=None) -> None:  # type: ignore[no-untyped-def]
         q0 = self.q()
         try:
-            traj = planner.plan_joint_move(q0, q_goal, speed=self.scenario.speed, collisions=self.cm)
+            traj = planner.plan_joint_move(q0, q_goal, PLANNING_LIMITS, speed=self.scenario.speed, collisions=self.cm)
         except PlanningError as exc:
             raise StepFailed(f"cannot plan {what}: {exc}") from None
         traj = dataclasses.replace(traj, gripper=np.tile(grasp.gripper_command(self.cell), (len(traj.t), 1)))
@@ -372,7 +382,7 @@ class Brew:
             if not ok:
                 continue
             try:
-                traj = move_through(np.stack([q0, via, q_goal]), speed=self.scenario.speed)
+                traj = move_through(np.stack([q0, via, q_goal]), PLANNING_LIMITS, speed=self.scenario.speed)
             except (LattebotError, InputError):
                 continue
             traj = dataclasses.replace(traj, gripper=np.tile(grip, (len(traj.t), 1)))
@@ -386,7 +396,8 @@ class Brew:
         other = "right" if side == "left" else "left"
         try:
             traj = cartesian.move_to_pose(side, q0[arm_slice(side)], to_body(T_goal_table), q_other=q0[arm_slice(other)],
-                                          limits=LINE_LIMITS, speed=self.scenario.speed, psi_goal=None,
+                                          limits=LINE_LIMITS, joint_limits=PLANNING_LIMITS,
+                                          speed=self.scenario.speed, psi_goal=None,
                                           gripper=grasp.gripper_command(self.cell), collisions=self.cm)
         except PlanningError as exc:
             raise StepFailed(f"cannot plan {what}: {exc}") from None
@@ -736,8 +747,8 @@ class Brew:
         inp.current_velocity = np.zeros(14)
         inp.current_acceleration = np.zeros(14)
         inp.max_velocity = lim.velocity * 0.95
-        inp.max_acceleration = lim.acceleration * 0.95
-        inp.max_jerk = lim.jerk * 0.95
+        inp.max_acceleration = lim.acceleration * 0.9
+        inp.max_jerk = lim.jerk * 0.85
         servo = Servo(cell)
         servo.reset_to_measured()
         arms = {s: yumi.arm(s) for s in ("left", "right")}
@@ -750,6 +761,7 @@ class Brew:
         weighed = 0.0
         alpha = 1.0 / (WEIGH_FILTER_S * 250.0)
         filt = None
+        integral = 0.0
         rec: dict[str, list] = {k: [] for k in ("t", "x", "y", "height", "flow", "cup_tilt", "target", "weighed",
                                                 "tilt_cmd", "cup_in_hand", "pitcher_in_hand", "contact", "fz")}
 
@@ -782,7 +794,10 @@ class Brew:
                 weighed = (weigh0 - filt) / (MILK_DENSITY * 1e-6)
             corr = 0.0
             if plan.flow[kk] > 0.5 and k < n and weigh0 is not None:
-                corr = float(np.clip(FLOW_GAIN_DEG_PER_ML * (plan.poured[kk] - weighed),
+                err = plan.poured[kk] - weighed
+                integral = float(np.clip(integral + err * dt, -FLOW_CORRECTION_MAX_DEG / FLOW_INTEGRAL_DEG_PER_ML_S,
+                                         FLOW_CORRECTION_MAX_DEG / FLOW_INTEGRAL_DEG_PER_ML_S))
+                corr = float(np.clip(FLOW_GAIN_DEG_PER_ML * err + FLOW_INTEGRAL_DEG_PER_ML_S * integral,
                                      -FLOW_CORRECTION_MAX_DEG, FLOW_CORRECTION_MAX_DEG))
             max_corr = max(max_corr, abs(corr))
             if k < n:
