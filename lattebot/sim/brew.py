@@ -37,7 +37,7 @@ from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
 from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
 from lattebot.task import recipe
 from lattebot.task.pour_plan import PourPlan, PourStation, plan_pour, stop_tilt
-from lattebot.task.pour_plan import LEAD_IN_S, spout_direction
+from lattebot.task.pour_plan import LEAD_IN_S, TAIL_S, spout_direction
 
 
 def pour_plan_spout(plan: PourPlan) -> np.ndarray:
@@ -82,6 +82,8 @@ FLOW_INTEGRAL_DEG_PER_ML_S = 0.03
 FLOW_CORRECTION_MAX_DEG = 6.0
 #: Time constant of the F/T low-pass filter used to weigh the pour (s).
 WEIGH_FILTER_S = 0.3
+#: Time constant (s) of each of the three low-pass stages the flow correction goes through.
+CORRECTION_FILTER_S = 0.1
 #: The pour's setpoint at which the wrist sensor is tared: at rest, before the lead-in ends.
 TARE_SAMPLE = int(round((LEAD_IN_S - 0.1) * 250))
 
@@ -238,6 +240,7 @@ class Brew:
         # and the workcell's meshes (checked in clashes) have the last word.
         self.pour_cm = CollisionModel(clearance=0.0)
         self.executed_pour: dict | None = None
+        self.motions: list[tuple[float, str, float]] = []  # (start s, what, duration s) of every planned motion
         self.t0 = float(self.cell.data.time)
 
     # -- faults
@@ -300,10 +303,17 @@ class Brew:
         d.qpos[:] = self.cell.data.qpos
         idx = list(range(0, len(q), stride)) + [len(q) - 1]
         held = {i for i, c in enumerate(grasp.gripper_command(self.cell)) if c <= 0.0005}
+        props = dict(props or {})
+        # A vessel in a closed gripper moves with it: its pose along q from the TCP and the grip.
+        for i, (side, vessel) in enumerate((("left", "cup"), ("right", "pitcher"))):
+            if i in held and vessel not in props and self.cell.gripper_opening()[i] > 0.001:
+                tcp = yumi.arm(side).fk(q[:, arm_slice(side)], frame="tcp")
+                tcp[:, 2, 3] += BODY_Z
+                props[vessel] = tcp @ np.linalg.inv(getattr(self.grips, vessel))
         quat = np.zeros(4)
         for k in idx:
             d.qpos[self.cell.arm_qadr] = q[k]
-            for name, poses in (props or {}).items():
+            for name, poses in props.items():
                 qa = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{name}_free")]
                 mujoco.mju_mat2Quat(quat, poses[k][:3, :3].flatten())
                 d.qpos[qa:qa + 3] = poses[k][:3, 3]
@@ -339,6 +349,7 @@ class Brew:
 
     # -- motion primitives (plan from the measured state, then execute)
     def _execute(self, traj: Trajectory, what: str, on_setpoint=None) -> None:  # type: ignore[no-untyped-def]
+        self.motions.append((round(self.now(), 3), what, round(float(traj.t[-1]), 3)))
         r = execute(self.cell, traj, RunConfig(hold_after=0.0), on_setpoint=on_setpoint, start="measured")
         self.report.max_tracking_error_rad = max(self.report.max_tracking_error_rad, r.tracking_max)
         if not r.completed:
@@ -349,11 +360,12 @@ class Brew:
         try:
             traj = planner.plan_joint_move(q0, q_goal, PLANNING_LIMITS, speed=self.scenario.speed, collisions=self.cm)
         except PlanningError as exc:
-            raise StepFailed(f"cannot plan {what}: {exc}") from None
-        traj = dataclasses.replace(traj, gripper=np.tile(grasp.gripper_command(self.cell), (len(traj.t), 1)))
-        clash = self.clashes(traj.q)
-        if clash is not None:
-            traj = self._detour(q0, q_goal, clash, what)
+            traj = self._detour(q0, q_goal, str(exc), what)
+        else:
+            traj = dataclasses.replace(traj, gripper=np.tile(grasp.gripper_command(self.cell), (len(traj.t), 1)))
+            clash = self.clashes(traj.q)
+            if clash is not None:
+                traj = self._detour(q0, q_goal, clash, what)
         self._execute(traj, what, on_setpoint)
 
     def _detour(self, q0: np.ndarray, q_goal: np.ndarray, clash: str, what: str) -> Trajectory:
@@ -361,7 +373,7 @@ class Brew:
         from lattebot.motion.joint_move import move_through
 
         grip = grasp.gripper_command(self.cell)
-        for lift, pull in ((0.10, 0.0), (0.10, 0.08), (0.18, 0.08), (0.18, 0.15)):
+        for lift, pull in ((0.10, 0.0), (0.10, 0.08), (0.18, 0.08), (0.18, 0.15), (0.10, -0.08), (0.25, 0.0)):
             via = q0.copy()
             ok = True
             for side in ("left", "right"):
@@ -726,7 +738,12 @@ class Brew:
                 if clash is not None:
                     why.append(clash)
                     continue
+                full = self._pour_trajectories(plan, ql, psil, qr, psir)
+                if full is None:
+                    why.append("cannot follow the pour on time at the full rate")
+                    continue
                 self.pour_psi_left, self.pour_psi_right = psil, psir
+                self.pour_nominal = full
                 self.cm.hold("right", held["right"])
                 return np.concatenate([ql, qr])
         self.cm.hold("left", held["left"])
@@ -734,26 +751,37 @@ class Brew:
         raise StepFailed("no pair of arm configurations keeps the arms clear of each other through the pour "
                          f"(first problems: {'; '.join(sorted(set(why))[:3])})")
 
-    def _run_pour(self, plan: PourPlan) -> None:
-        from ruckig import InputParameter, OutputParameter, Result, Ruckig
+    def _pour_trajectories(self, plan: PourPlan, ql: np.ndarray, psil: float, qr: np.ndarray,
+                           psir: float) -> tuple[Trajectory, Trajectory] | None:
+        """Both arms' joint trajectories (250 Hz) through the whole pour, or None if either would have
+        to be slowed down to respect its joint limits."""
+        out = []
+        for side, q0, psi, grip, pose in (("left", ql, psil, self.grips.cup, plan.cup_pose),
+                                           ("right", qr, psir, self.grips.pitcher, plan.pitcher_pose)):
+            tcp = np.array([to_body(pose(k) @ grip) for k in range(len(plan.t))])
+            try:
+                traj, scale = cartesian.follow_path(side, q0, plan.t, tcp, psi=np.full(len(plan.t), psi),
+                                                    joint_limits=PLANNING_LIMITS, collisions=False)
+            except (PlanningError, LattebotError):
+                return None
+            if scale < 0.999:
+                return None
+            out.append(traj)
+        return out[0], out[1]
 
+    def _run_pour(self, plan: PourPlan) -> None:
         from lattebot.latte.pitcher import stream_impact
 
         cell, pitcher, cup = self.cell, plan.pitcher, plan.cup
-        lim = default_limits()
-        otg = Ruckig(14, 1.0 / 250.0)
-        inp, out = InputParameter(14), OutputParameter(14)
-        inp.current_position = self.q()
-        inp.current_velocity = np.zeros(14)
-        inp.current_acceleration = np.zeros(14)
-        inp.max_velocity = lim.velocity * 0.95
-        inp.max_acceleration = lim.acceleration * 0.9
-        inp.max_jerk = lim.jerk * 0.85
+        nominal_l, nominal_r = self.pour_nominal
         servo = Servo(cell)
         servo.reset_to_measured()
         arms = {s: yumi.arm(s) for s in ("left", "right")}
-        q_target = self.q()
-        psi = {"left": self.pour_psi_left, "right": self.pour_psi_right}
+        psi_r = self.pour_psi_right
+        corr = corr_s1 = corr_s2 = corr_s3 = 0.0  # the correction, low-passed thrice: the wrist's jerk stays small
+        beta = 1.0 / (CORRECTION_FILTER_S * 250.0)
+        delta_prev = np.zeros(7)
+        delta_v_prev = np.zeros(7)
         milk = self.milk_ml  # the plant's truth from here on is the sim's liquid ledger
         milk_true = cell.liquid_ml["pitcher"]
         cup_ml = cell.liquid_ml["cup"]
@@ -763,10 +791,11 @@ class Brew:
         filt = None
         integral = 0.0
         rec: dict[str, list] = {k: [] for k in ("t", "x", "y", "height", "flow", "cup_tilt", "target", "weighed",
-                                                "tilt_cmd", "cup_in_hand", "pitcher_in_hand", "contact", "fz")}
+                                                "tilt_cmd", "cup_in_hand", "pitcher_in_hand", "contact", "fz",
+                                                "plan_x", "plan_y", "plan_height")}
 
         n = len(plan.t)
-        tail = 125  # 0.5 s to let the last drops fall and the flow stop
+        tail = 0
         spilled, max_corr = 0.0, 0.0
         import mujoco
 
@@ -780,6 +809,8 @@ class Brew:
         from lattebot.task.pour_plan import rot_z
 
         frame = rot_z(plan.station.frame_yaw)
+        plan_local = (plan.lip - np.asarray(plan.station.centre)) @ frame
+        plan_height = plan.lip[:, 2] - (plan.station.centre[2] + plan.level - plan.level[0])
         for k in range(n + tail):
             kk = min(k, n - 1)
             # measured poured volume from the right wrist (tared at the start, low-passed)
@@ -792,34 +823,44 @@ class Brew:
                 weigh0 = filt
             if weigh0 is not None:
                 weighed = (weigh0 - filt) / (MILK_DENSITY * 1e-6)
-            corr = 0.0
+            # The correction holds its last value while the plan pours nothing (a step back to zero
+            # would jerk the wrist), and is learnt only while milk flows.
             if plan.flow[kk] > 0.5 and k < n and weigh0 is not None:
                 err = plan.poured[kk] - weighed
                 integral = float(np.clip(integral + err * dt, -FLOW_CORRECTION_MAX_DEG / FLOW_INTEGRAL_DEG_PER_ML_S,
                                          FLOW_CORRECTION_MAX_DEG / FLOW_INTEGRAL_DEG_PER_ML_S))
                 corr = float(np.clip(FLOW_GAIN_DEG_PER_ML * err + FLOW_INTEGRAL_DEG_PER_ML_S * integral,
                                      -FLOW_CORRECTION_MAX_DEG, FLOW_CORRECTION_MAX_DEG))
-            max_corr = max(max_corr, abs(corr))
-            if k < n:
-                tilt_cmd = plan.pitcher_tilt[kk] + corr
-            else:  # rock the pitcher back below the onset of flow over the tail
-                back = plan.pitcher_tilt[-1] - 12.0
-                tilt_cmd = plan.pitcher_tilt[-1] + (back - plan.pitcher_tilt[-1]) * min(1.0, (k - n + 1) / (0.6 * tail))
-            tilt_cmd = max(0.0, tilt_cmd)
-            T_p = to_body(plan.pitcher_pose(kk, tilt_cmd) @ self.grips.pitcher)
-            T_c = to_body(plan.cup_pose(kk) @ self.grips.cup)
-            prev = q_target.copy()
-            try:
-                q_target[7:] = arms["right"].ik_nearest(T_p, q_target[7:], frame="tcp", psi=psi["right"])
-                q_target[:7] = arms["left"].ik_nearest(T_c, q_target[:7], frame="tcp", psi=psi["left"])
-            except LattebotError as exc:
-                raise StepFailed(f"the pour left the arms' reach at t = {k * dt:.2f} s (pitcher tilt "
-                                 f"{tilt_cmd:.1f} deg): {exc}") from None
-            inp.target_position = q_target
-            inp.target_velocity = np.clip((q_target - prev) / dt, -0.9 * lim.velocity, 0.9 * lim.velocity) if k else np.zeros(14)
-            inp.target_acceleration = np.zeros(14)
-            q_new, qd_new, qdd_new = _online_step(otg, inp, out, k * dt)
-            servo.period(q_new, qd_new, qdd_new, np.array([-0.02, -0.02]))
+            corr_s1 += beta * (corr - corr_s1)
+            corr_s2 += beta * (corr_s1 - corr_s2)
+            corr_s3 += beta * (corr_s2 - corr_s3)
+            # ... and faded out over the tail (smootherstep: continuous acceleration), so the pour ends
+            # at rest on its nominal end.
+            fade = float(np.clip((n - 1 - k) / (TAIL_S * 250.0), 0.0, 1.0))
+            applied = corr_s3 * fade**3 * (10.0 - 15.0 * fade + 6.0 * fade**2)
+            max_corr = max(max_corr, abs(applied))
+            tilt_cmd = max(0.0, plan.pitcher_tilt[kk] + applied)
+            # The nominal pour (planned offline, inside the limits) plus the flow correction: the right
+            # arm's joints for the corrected pitcher pose, nearest the nominal ones.
+            q_nom = np.concatenate([nominal_l.q[kk, :7], nominal_r.q[kk, 7:]])
+            qd_nom = np.concatenate([nominal_l.qd[kk, :7], nominal_r.qd[kk, 7:]])
+            qdd_nom = np.concatenate([nominal_l.qdd[kk, :7], nominal_r.qdd[kk, 7:]])
+            delta = np.zeros(7)
+            if abs(applied) > 1e-6:
+                T_p = to_body(plan.pitcher_pose(kk, tilt_cmd) @ self.grips.pitcher)
+                try:
+                    delta = arms["right"].ik_nearest(T_p, q_nom[7:], frame="tcp", psi=psi_r) - q_nom[7:]
+                except LattebotError as exc:
+                    raise StepFailed(f"the pour's flow correction left the right arm's reach at t = {k * dt:.2f} s "
+                                     f"(pitcher tilt {tilt_cmd:.1f} deg): {exc}") from None
+            delta_v = (delta - delta_prev) / dt
+            delta_a = (delta_v - delta_v_prev) / dt
+            delta_prev, delta_v_prev = delta, delta_v
+            q_cmd, qd_cmd, qdd_cmd = q_nom.copy(), qd_nom.copy(), qdd_nom.copy()
+            q_cmd[7:] += delta
+            qd_cmd[7:] += delta_v
+            qdd_cmd[7:] += delta_a
+            servo.period(q_cmd, qd_cmd, qdd_cmd, np.array([-0.02, -0.02]))
             worst, over = unexpected_contacts(cell, RunConfig().contact_limit)
             if over:
                 a, b_, f = max(over, key=lambda x: x[2])
@@ -860,14 +901,9 @@ class Brew:
             for key, v in (("t", k * dt), ("x", x), ("y", y), ("height", h), ("flow", flow), ("cup_tilt", cup_tilt),
                            ("target", plan.poured[kk]), ("weighed", weighed), ("tilt_cmd", tilt_cmd),
                            ("cup_in_hand", in_hand[0]), ("pitcher_in_hand", in_hand[1]), ("contact", worst),
-                           ("fz", fz_raw)):
+                           ("fz", fz_raw), ("plan_x", plan_local[kk, 0]), ("plan_y", plan_local[kk, 1]),
+                           ("plan_height", plan_height[kk])):
                 rec[key].append(v)
-        # settle onto the last target
-        for _ in range(250):
-            if np.abs(np.array(inp.current_velocity)).max() < 1e-6:
-                break
-            q_new, qd_new, qdd_new = _online_step(otg, inp, out, (n + tail) * dt)
-            servo.period(q_new, qd_new, qdd_new, np.array([-0.02, -0.02]))
         poured = float(np.sum(rec["flow"]) * dt)
         self.executed_pour = {k: np.asarray(v) for k, v in rec.items()}
         self.executed_pour.update(poured_ml=poured, spilled_ml=spilled, weighed_ml=weighed, max_correction_deg=max_corr,
@@ -996,26 +1032,6 @@ class Brew:
             self.event("fault detected", f"the cup is {d * 100:.1f} cm from where the scenario put it; "
                        "grasping it where the camera sees it")
         return f"cup at ({pos[0]:.4f}, {pos[1]:.4f}) m"
-
-
-def _online_step(otg, inp, out, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
-    """One cycle of Ruckig's online trajectory generation; returns the next (q, qd, qdd)."""
-    from ruckig import Result, RuckigError
-
-    try:
-        res = otg.update(inp, out)
-    except RuckigError:
-        # Ruckig cannot time a step of round-off size (1e-12 rad): then the arms are there already.
-        gap = np.abs(np.array(inp.target_position) - np.array(inp.current_position)).max()
-        if gap > 1e-7 or np.abs(np.array(inp.current_velocity)).max() > 1e-6:
-            raise StepFailed(f"the pour's online trajectory failed at t = {t:.2f} s") from None
-        q = np.array(inp.target_position)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = q, np.zeros(len(q)), np.zeros(len(q))
-        return q, np.zeros(len(q)), np.zeros(len(q))
-    if res not in (Result.Working, Result.Finished):
-        raise StepFailed(f"the pour's online trajectory failed at t = {t:.2f} s ({res})")
-    out.pass_to_input(inp)
-    return np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration)
 
 
 def _shift(T: np.ndarray, dp: np.ndarray) -> np.ndarray:

@@ -44,6 +44,8 @@ PLAN_RATE = 250.0
 #: The plan starts this long (s) before the program, spout in place and the pitcher held just below
 #: the onset of flow: the arms arrive without pouring, and the wrist sensor is tared at rest.
 LEAD_IN_S = 1.0
+#: And it ends this long (s) after the program, the spout where it ended and the pitcher rocked back.
+TAIL_S = 0.8
 
 
 def rot_x(angle: float | np.ndarray) -> np.ndarray:
@@ -86,14 +88,18 @@ class PourStation:
     cup_tilt_deg: float = 12.0
     level_at_ml: float = 110.0
     smoothing_s: float = 0.1
+    #: The pitcher tilt's own smoothing (s): small tilt changes start and stop the flow, and a wrist
+    #: can make them quickly; the cut-through of a heart needs its flow edges sharp.
+    tilt_smoothing_s: float = 0.1
 
     def __post_init__(self) -> None:
         if len(self.centre) != 3 or not all(math.isfinite(v) for v in self.centre):
             raise InputError(f"pour station centre must be three finite numbers (m), got {self.centre}")
         if not 0.0 <= self.cup_tilt_deg <= 25.0:
             raise InputError(f"cup tilt must be 0..25 deg (more spills the espresso), got {self.cup_tilt_deg}")
-        if not 0.02 <= self.smoothing_s <= 0.5:
-            raise InputError(f"pour smoothing must be 0.02..0.5 s, got {self.smoothing_s}")
+        if not (0.02 <= self.smoothing_s <= 0.5 and 0.01 <= self.tilt_smoothing_s <= 0.5):
+            raise InputError(f"pour smoothing must be 0.02..0.5 s (tilt 0.01..0.5 s), got {self.smoothing_s}, "
+                             f"{self.tilt_smoothing_s}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,14 +198,15 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
         raise InputError(f"the pour program pours {program.volume_ml:.0f} ml but the pitcher holds only "
                          f"{milk_start_ml:.0f} ml (20 ml stay behind); pour less or fill the pitcher")
     lead = int(round(LEAD_IN_S * PLAN_RATE))
-    n = int(math.floor(program.duration * PLAN_RATE)) + 1 + lead
+    n = int(math.floor((program.duration + TAIL_S) * PLAN_RATE)) + 1 + lead
     t = np.arange(n) / PLAN_RATE
-    s = program.at(program.t[0] + np.maximum(t - LEAD_IN_S, 0.0))
-    s["flow"] = np.where(t < LEAD_IN_S, 0.0, s["flow"])
+    s = program.at(program.t[0] + np.clip(t - LEAD_IN_S, 0.0, program.duration))
+    s["flow"] = np.where((t < LEAD_IN_S) | (t > LEAD_IN_S + program.duration), 0.0, s["flow"])
     sigma = station.smoothing_s * PLAN_RATE
     smooth = lambda a: gaussian_filter1d(np.asarray(a, dtype=float), sigma, mode="nearest")  # noqa: E731
     x, y, height = smooth(s["x"]), smooth(s["y"]), smooth(s["height"])
-    flow_wanted = np.maximum(smooth(s["flow"]), 0.0)
+    flow_wanted = np.maximum(gaussian_filter1d(np.asarray(s["flow"], dtype=float), station.tilt_smoothing_s * PLAN_RATE,
+                                               mode="nearest"), 0.0)
     # Tilt for the wanted flow, with the milk the program has poured so far.
     dt = 1.0 / PLAN_RATE
     wanted_poured = np.concatenate([[0.0], np.cumsum(0.5 * (flow_wanted[1:] + flow_wanted[:-1]) * dt)])
@@ -207,7 +214,7 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
     for k in range(n):
         milk = milk_start_ml - wanted_poured[k]
         tilt[k] = pitcher.tilt_for_flow(flow_wanted[k], milk) if flow_wanted[k] > 0.05 else stop_tilt(pitcher, milk)
-    tilt = smooth(tilt)
+    tilt = gaussian_filter1d(tilt, station.tilt_smoothing_s * PLAN_RATE, mode="nearest")
     # What that motion pours, by the forward model.
     flow = np.empty(n)
     poured = np.empty(n)
@@ -219,6 +226,7 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
         total += flow[k] * dt
         milk -= flow[k] * dt
     level = cup.level_at(cup.espresso_ml + poured)
+    x, y = _aim_inside(x, y, height, flow, level, cup, pitcher, smooth)
     if cup.espresso_ml + total > cup.brim_ml:
         raise InputError(f"the pour would fill the cup to {cup.espresso_ml + total:.0f} ml, over its "
                          f"{cup.brim_ml:.0f} ml brim")
@@ -237,6 +245,27 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
     cup_origin = centre - cup_R @ bottom_to_centre
     return PourPlan(t, lip, pitcher_rotation(tilt, station.frame_yaw), tilt, cup_R, cup_origin, cup_tilt, flow, poured, level,
                     float(milk_start_ml), station, pitcher, cup)
+
+
+#: The stream must land at least this far inside the milk surface's edge (m).
+LANDING_MARGIN = 0.008
+
+
+def _aim_inside(x: np.ndarray, y: np.ndarray, height: np.ndarray, flow: np.ndarray, level: np.ndarray, cup: Cup,
+                pitcher: Pitcher, smooth) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """Shift the spout (pour frame) where its stream would land within :data:`LANDING_MARGIN` of the
+    surface's edge, so that it lands that far inside instead. A high stream is thrown forward by the
+    milk's speed over the lip: early in the pour, with only espresso in the cup, the surface is small."""
+    from lattebot.latte.pitcher import stream_impact
+
+    t = np.arange(len(x)) / PLAN_RATE
+    exit_v = np.array([pitcher.exit_speed(f) for f in flow])
+    imp = stream_impact(x, y, np.maximum(height, 1e-3), flow, np.gradient(x, t), np.gradient(y, t), exit_v)
+    r = cup.radius_at(level) - LANDING_MARGIN
+    d = np.hypot(imp.x, imp.y)
+    excess = np.where(flow > 0.05, np.maximum(d - r, 0.0), 0.0)
+    ux, uy = imp.x / np.maximum(d, 1e-9), imp.y / np.maximum(d, 1e-9)
+    return x - smooth(excess * ux), y - smooth(excess * uy)
 
 
 def lowest_rim_margin(plan: PourPlan) -> float:
