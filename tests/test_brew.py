@@ -1,6 +1,6 @@
-"""lattebot brew: the pour plan's geometry and flow, and the recipe's steps in the workcell as far as
-they go today (calibrate, locate, grasp the cup, espresso while the right arm picks the pitcher),
-with the faults it must handle and the safe stop it must make when a step cannot be done."""
+"""lattebot brew: the pour plan's geometry and flow, and the whole latte in the workcell: served within
+every limit, the latte simulated from the executed pour, faults found or aborted safely, bad layouts
+refused before anything moves."""
 
 import dataclasses
 import json
@@ -12,7 +12,7 @@ import pytest
 from lattebot.latte import patterns
 from lattebot.latte.pitcher import Pitcher
 from lattebot.task import pour_plan
-from lattebot.task.recipe import check_payload
+from lattebot.task.recipe import STEPS, check_payload
 from lattebot.task.scenario import Faults, load_scenario
 from lattebot.errors import InputError
 
@@ -27,8 +27,8 @@ def test_pour_plan_puts_the_lip_where_the_program_says_in_the_pour_frame(heart_p
     prog = patterns.heart()
     c = np.asarray(p.station.centre)
     # Default frame: program +y = world -y, program +x = world -x; height above the rising surface.
-    k = len(p.t) // 2
-    s = prog.at(prog.t[0] + p.t[k])
+    k = int((pour_plan.LEAD_IN_S + 9.5) * pour_plan.PLAN_RATE)  # the heart's blob, 8 mm above the milk
+    s = prog.at(prog.t[0] + p.t[k] - pour_plan.LEAD_IN_S)
     assert p.lip[k, 1] == pytest.approx(c[1] - s["y"], abs=0.004)  # smoothed by 0.1 s
     assert p.lip[k, 2] - (c[2] + p.level[k] - p.level[0]) == pytest.approx(s["height"], abs=0.01)
     # The lip is the pitcher body's lip point: pitcher_pose maps it there.
@@ -44,6 +44,8 @@ def test_pour_plan_flow_is_the_pour_models_flow_for_the_planned_tilt(heart_plan)
         assert p.flow[k] == pytest.approx(pitcher.flow(p.pitcher_tilt[k], milk), rel=1e-6, abs=1e-9)
     # and it pours about what the program asks (the smoothing rounds the flow's corners)
     assert p.poured[-1] == pytest.approx(patterns.heart().volume_ml, rel=0.15)
+    # no milk flows in the lead-in (the arms arrive, the wrist is tared) nor in the tail
+    assert p.flow[: int(0.8 * pour_plan.PLAN_RATE)].max() < 0.05 and p.flow[-10:].max() < 0.05
 
 
 def test_pour_plan_spout_faces_the_cup_and_the_tilted_cup_does_not_spill(heart_plan):
@@ -53,6 +55,22 @@ def test_pour_plan_spout_faces_the_cup_and_the_tilted_cup_does_not_spill(heart_p
     assert np.allclose(horizontal, [0.0, 1.0], atol=1e-9)  # towards world +y, the cup
     assert np.all(np.diff(p.cup_tilt[p.poured > 80.0]) <= 1e-9) and p.cup_tilt[-1] < 0.5  # levelled as it fills
     assert pour_plan.lowest_rim_margin(p) > 0.003
+
+
+def test_pour_plan_aims_every_stream_inside_the_milk_surface(heart_plan):
+    from lattebot.latte.pitcher import stream_impact
+
+    p = heart_plan
+    F = pour_plan.rot_z(p.station.frame_yaw)
+    local = (p.lip - np.asarray(p.station.centre)) @ F
+    h = p.lip[:, 2] - (p.station.centre[2] + p.level - p.level[0])
+    t = p.t
+    ev = np.array([p.pitcher.exit_speed(f) for f in p.flow])
+    imp = stream_impact(local[:, 0], local[:, 1], np.maximum(h, 1e-3), p.flow, np.gradient(local[:, 0], t),
+                        np.gradient(local[:, 1], t), ev)
+    r = p.cup.radius_at(p.level)
+    pouring = p.flow > 0.5
+    assert np.all(np.hypot(imp.x, imp.y)[pouring] < r[pouring])
 
 
 def test_pour_plan_refuses_a_pitcher_without_enough_milk():
@@ -86,43 +104,77 @@ def _step(rep, name):
 
 @pytest.fixture(scope="module")
 def default_brew(tmp_path_factory):
-    return _brew(tmp_path_factory.mktemp("brew"))
+    out = tmp_path_factory.mktemp("brew")
+    return _brew(out), out
 
 
-def test_brew_locates_grasps_weighs_and_fills_the_cup_and_picks_the_pitcher(default_brew):
-    rep = default_brew
-    for name in ("calibrate F/T", "locate cup", "grasp cup", "espresso + pick pitcher"):
-        assert _step(rep, name)["ok"], _step(rep, name)
+def test_the_default_brew_serves_a_latte_within_every_limit(default_brew):
+    rep, out = default_brew
+    assert rep["success"], rep["failure"]
+    assert [s["name"] for s in rep["steps"]] == list(STEPS) and all(s["ok"] for s in rep["steps"])
+    assert rep["limit_violations"] == 0
+    assert rep["spilled_ml"] < 0.5
+    assert rep["cycle_time_s"] < 90.0
+    assert rep["max_tracking_error_rad"] < 0.005
     est, true = np.array(rep["cup_position_estimated"]), np.array(rep["cup_position_true"])
     assert np.linalg.norm(est - true) < 0.005
     detail = _step(rep, "espresso + pick pitcher")["detail"]
     shot = float(detail.split("espresso ")[1].split(" ml")[0])
     assert 29.0 <= shot <= 35.0  # the 32 ml shot, as weighed by the left wrist
-    for f in ("trajectory.csv", "joints_left.png", "joints_right.png", "ft.png", "report.json"):
-        assert f in rep["files"]
+    assert 100.0 < rep["poured_ml"] < 200.0
+    for f in ("trajectory.csv", "joints_left.png", "joints_right.png", "ft.png", "latte.png", "foam.npy",
+              "latte.json", "report.json"):
+        assert (out / f).is_file(), f
 
 
-def test_a_step_that_cannot_be_done_ends_in_a_safe_stop_with_the_reason(default_brew):
-    rep = default_brew
-    if rep["success"]:
-        pytest.skip("the whole brew succeeded")
-    assert rep["failure"]
-    assert any(e["kind"] == "stop" and "aborted" in e["detail"] for e in rep["events"])
-    assert not any(s["name"] == "home" and not s["ok"] for s in rep["steps"])
+def test_the_trajectory_csv_is_the_whole_job_and_within_the_limits(default_brew):
+    from lattebot.motion.check import check
+    from lattebot.motion.trajectory import Trajectory
+
+    rep, out = default_brew
+    traj = Trajectory.from_csv(out / "trajectory.csv")
+    assert traj.t[-1] == pytest.approx(rep["cycle_time_s"], abs=0.05)
+    assert np.allclose(np.diff(traj.t), 1 / 250, atol=1e-6)
+    # position limits hold exactly on the CSV's own samples (the report checks v, a, j on the references)
+    assert not [v for v in check(traj) if v.kind == "position"]
 
 
-def test_a_misplaced_cup_is_found_by_the_camera(tmp_path):
-    # (The grasp of this displaced cup does not succeed yet: see the issue's note. Here: the camera
-    # finds it, the fault is reported, and the run ends with a reason rather than a crash.)
+def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point(default_brew):
+    from lattebot.latte import analysis
+
+    rep, out = default_brew
+    meta = json.loads((out / "latte.json").read_text())
+    assert meta["source"].startswith("executed pour")
+    white = np.load(out / "foam.npy") > 0.5
+    shape = analysis.heart_shape(white, meta["pixel_size_mm"] / 1000)
+    assert 0.03 < shape.width < 0.07
+    assert shape.point_length > 0.004  # the cut-through pulled a point out of the blob
+    assert meta["white_fraction"] > 0.15
+
+
+def test_a_misplaced_cup_is_found_by_the_camera_and_the_latte_still_served(tmp_path):
     rep = _brew(tmp_path, cup_offset=(0.02, -0.015))
-    assert rep["success"] or rep["failure"]
     est, true = np.array(rep["cup_position_estimated"]), np.array(rep["cup_position_true"])
     assert np.linalg.norm(est - true) < 0.005
     assert any(e["kind"] == "fault detected" and "cm from where" in e["detail"] for e in rep["events"])
+    assert rep["success"], rep["failure"]
 
 
-def test_a_missing_pitcher_aborts_safely_naming_it(tmp_path):
+def test_a_missing_pitcher_aborts_safely_naming_it_and_puts_the_cup_down(tmp_path):
     rep = _brew(tmp_path, pitcher_missing=True)
     assert not rep["success"]
     assert "pitcher" in rep["failure"] and "closed on nothing" in rep["failure"]
     assert any(e["kind"] == "fault detected" for e in rep["events"])
+    assert any("cup was set down" in e["detail"] for e in rep["events"])  # nothing dropped
+    assert rep["limit_violations"] == 0
+
+
+def test_an_unreachable_layout_is_refused_before_anything_moves(tmp_path, capsys):
+    from lattebot.cli import main
+
+    bad = tmp_path / "far.toml"
+    bad.write_text('[pitcher]\nposition = [0.62, -0.40]\n')
+    code = main(["brew", "--scenario", str(bad), "--out", str(tmp_path / "out"), "--no-video", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "out of reach" in err and "right arm" in err
+    assert not (tmp_path / "out" / "trajectory.csv").exists()

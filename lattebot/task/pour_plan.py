@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d
 
 from lattebot.errors import InputError
 from lattebot.latte.pitcher import Cup, Pitcher
@@ -249,6 +249,8 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
 
 #: The stream must land at least this far inside the milk surface's edge (m).
 LANDING_MARGIN = 0.008
+#: Half-width (s) over which an aiming correction is held before it is smoothed.
+SMOOTHING_WIDEN = 0.1
 
 
 def _aim_inside(x: np.ndarray, y: np.ndarray, height: np.ndarray, flow: np.ndarray, level: np.ndarray, cup: Cup,
@@ -265,7 +267,13 @@ def _aim_inside(x: np.ndarray, y: np.ndarray, height: np.ndarray, flow: np.ndarr
     d = np.hypot(imp.x, imp.y)
     excess = np.where(flow > 0.05, np.maximum(d - r, 0.0), 0.0)
     ux, uy = imp.x / np.maximum(d, 1e-9), imp.y / np.maximum(d, 1e-9)
-    return x - smooth(excess * ux), y - smooth(excess * uy)
+    # Widen each correction before smoothing it, so the smoothed shift is never less than needed.
+    wide = int(4 * SMOOTHING_WIDEN * PLAN_RATE) | 1
+    sx, sy = maximum_filter1d(excess * ux, wide), minimum_filter1d(excess * ux, wide)
+    shift_x = np.where(np.abs(sx) >= np.abs(sy), sx, sy)
+    sx, sy = maximum_filter1d(excess * uy, wide), minimum_filter1d(excess * uy, wide)
+    shift_y = np.where(np.abs(sx) >= np.abs(sy), sx, sy)
+    return x - smooth(shift_x), y - smooth(shift_y)
 
 
 def lowest_rim_margin(plan: PourPlan) -> float:
