@@ -101,10 +101,11 @@ POUR_STATION = PourStation(centre=(0.40, 0.05, 0.15), frame_yaw=math.pi, cup_yaw
 SERVE_YAWS = tuple(math.radians(a) for a in (180, 135, -135, 90, -90, 45, -45, 0))
 
 
-#: The joint limits the brew plans with: 95 % of the acceleration and 90 % of the jerk limits, so
-#: that the whole job's 250 Hz servo references (resampled, joined step to step) stay inside the
-#: full limits that the report checks.
-PLANNING_LIMITS = dataclasses.replace(default_limits(), acceleration=default_limits().acceleration * 0.95,
+#: The joint limits the brew plans with: 98 % of the velocity, 95 % of the acceleration and 90 % of
+#: the jerk limits, so that the whole job's 250 Hz servo references (resampled, joined step to step)
+#: stay inside the full limits that the report checks.
+PLANNING_LIMITS = dataclasses.replace(default_limits(), velocity=default_limits().velocity * 0.98,
+                                      acceleration=default_limits().acceleration * 0.95,
                                       jerk=default_limits().jerk * 0.9)
 
 
@@ -370,8 +371,6 @@ class Brew:
 
     def _detour(self, q0: np.ndarray, q_goal: np.ndarray, clash: str, what: str) -> Trajectory:
         """A joint move through a via point: each moving arm's TCP raised and drawn in towards the body."""
-        from lattebot.motion.joint_move import move_through
-
         grip = grasp.gripper_command(self.cell)
         for lift, pull in ((0.10, 0.0), (0.10, 0.08), (0.18, 0.08), (0.18, 0.15), (0.10, -0.08), (0.25, 0.0)):
             via = q0.copy()
@@ -393,15 +392,40 @@ class Brew:
                     break
             if not ok:
                 continue
-            try:
-                traj = move_through(np.stack([q0, via, q_goal]), PLANNING_LIMITS, speed=self.scenario.speed)
-            except (LattebotError, InputError):
-                continue
-            traj = dataclasses.replace(traj, gripper=np.tile(grip, (len(traj.t), 1)))
-            if not planner.verify(traj, collisions=self.cm) and self.clashes(traj.q) is None:
+            traj = self._through(q0, via, q_goal, grip)
+            if traj is not None:
                 self.event("detour", f"{what}: {clash}; went through a raised via point")
                 return traj
+        # Last resort: each moving arm first to a wide, high pose on its own side (tool down).
+        via = q0.copy()
+        for side in ("left", "right"):
+            sl = arm_slice(side)
+            if np.abs(q_goal[sl] - q0[sl]).max() < 1e-6:
+                continue
+            y = 0.25 if side == "left" else -0.25
+            try:
+                via[sl] = self.ik_near(side, _pose(DOWN, np.array([0.33, y, 0.28])), q0[sl])
+            except StepFailed:
+                break
+        else:
+            traj = self._through(q0, via, q_goal, grip)
+            if traj is not None:
+                self.event("detour", f"{what}: {clash}; went out wide on each arm's side first")
+                return traj
         raise StepFailed(f"cannot plan {what}: {clash} and no via point avoids it")
+
+    def _through(self, q0: np.ndarray, via: np.ndarray, q_goal: np.ndarray, grip: np.ndarray) -> Trajectory | None:
+        """A move through one via point (stopping there) if it passes every check, else None."""
+        from lattebot.motion.joint_move import move_through
+
+        try:
+            traj = move_through(np.stack([q0, via, q_goal]), PLANNING_LIMITS, speed=self.scenario.speed)
+        except (LattebotError, InputError):
+            return None
+        traj = dataclasses.replace(traj, gripper=np.tile(grip, (len(traj.t), 1)))
+        if not planner.verify(traj, collisions=self.cm) and self.clashes(traj.q) is None:
+            return traj
+        return None
 
     def line(self, side: str, T_goal_table: np.ndarray, what: str, on_setpoint=None) -> None:  # type: ignore[no-untyped-def]
         q0 = self.q()
