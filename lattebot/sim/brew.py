@@ -109,6 +109,12 @@ PLANNING_LIMITS = dataclasses.replace(default_limits(), velocity=default_limits(
                                       jerk=default_limits().jerk * 0.9)
 
 
+#: Force (N) on the wrist that tells a vessel being set down has touched the table, and the speed
+#: (m/s) of that last, guarded descent.
+SET_DOWN_FORCE = 2.0
+SET_DOWN_SPEED = 0.015
+
+
 class StepFailed(LattebotError):
     """A step could not be completed; the robot stopped in a safe state."""
 
@@ -980,11 +986,87 @@ class Brew:
         return self.cell.data.xmat[b].reshape(3, 3)[:, 2].copy()
 
     def _set_down(self, side: str, T_grasp: np.ndarray, what: str) -> None:
-        """Lower a held vessel onto the table (its grasp pose there, 2 mm above), release, retreat."""
+        """Lower a held vessel onto the table under a force guard: the descent stops when the wrist
+        feels the table (a vessel that sagged in the grip touches down early), then release, retreat."""
         self.cm.hold(side, None)  # near the table the meshes check the vessel, not its capsule
-        self.line(side, _shift(T_grasp, np.array([0.0, 0.0, 0.002])), f"setting the {what} down")
+        above = _shift(T_grasp, np.array([0.0, 0.0, 0.035]))  # a vessel that sagged in the grip hangs up to ~2 cm low
+        self.line(side, above, f"lowering the {what}")
+        servo = Servo(self.cell)
+        forces: list = []
+        torques: list = []
+
+        def read() -> None:
+            w = self.cell.ft_world(side)
+            forces.append(w.force)
+            torques.append(w.torque)
+
+        servo.hold(0.1, each=read)
+        guard = grasp.ForceGuard(side, np.mean(forces, axis=0), np.mean(torques, axis=0), force_limit=SET_DOWN_FORCE)
+        self._guarded_descent(side, T_grasp, guard, f"setting the {what} down")
         grasp.open_gripper(self.cell, side, 0.025)
         self._retreat(side)
+
+    def _guarded_descent(self, side: str, T_goal: np.ndarray, guard, what: str) -> bool:  # type: ignore[no-untyped-def]
+        """A slow straight line of one TCP to ``T_goal`` (table frame), timed online by Ruckig on the
+        path parameter: when ``guard`` feels contact the line decelerates to rest within the joint
+        limits (a touch-down, not an emergency stop). Returns whether it touched."""
+        from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
+        from scipy.interpolate import CubicSpline
+
+        sl = arm_slice(side)
+        arm = yumi.arm(side)
+        q_start = self.q()
+        T0 = grasp.tcp_pose(self.cell, side)
+        T1 = to_body(T_goal)
+        length = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
+        if length < 1e-4:
+            return False
+        s_grid = np.linspace(0.0, 1.0, 41)
+        psi = float(arm.sew_angle(q_start[sl]))
+        qs, seed = [], q_start[sl]
+        for sv in s_grid:
+            T = T0.copy()
+            T[:3, 3] = T0[:3, 3] + sv * (T1[:3, 3] - T0[:3, 3])
+            try:
+                seed = arm.ik_nearest(T, seed, frame="tcp", psi=psi)
+            except LattebotError as exc:
+                raise StepFailed(f"cannot plan {what}: {exc}") from None
+            qs.append(seed)
+        path = CubicSpline(s_grid, np.array(qs), axis=0)  # q(s); not clamped: dq/ds is not 0 at the ends
+        otg, inp, out = Ruckig(1, 1.0 / 250.0), InputParameter(1), OutputParameter(1)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
+        inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
+        inp.max_velocity = [SET_DOWN_SPEED / length]
+        # Up to 0.5 m/s^2 and 4 m/s^3 at the TCP, so that after the touch the arm stops within about
+        # half a millimetre and does not press the vessel into the table; less where the joints move
+        # fast along this line (the path's dq/ds), so that they stay inside 80 % of their limits.
+        q_s = np.abs(path(s_grid, 1)).max(axis=0)
+        lim = PLANNING_LIMITS.arm(side)
+        a_s = min(0.5 / length, float(np.min(0.8 * lim.acceleration / np.maximum(q_s, 1e-9))))
+        j_s = min(4.0 / length, float(np.min(0.8 * lim.jerk / np.maximum(q_s, 1e-9))))
+        inp.max_acceleration = [a_s]
+        inp.max_jerk = [j_s]
+
+        servo = Servo(self.cell)
+        servo.reset_to_measured()
+        touched = False
+        for _ in range(int(20 * 250)):
+            if not touched and guard(self.cell, float(self.cell.data.time)) is not None:
+                touched = True
+                inp.control_interface = ControlInterface.Velocity
+                inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+            res = otg.update(inp, out)
+            out.pass_to_input(inp)
+            sv, sd, sdd = out.new_position[0], out.new_velocity[0], out.new_acceleration[0]
+            q = servo.q_ref.copy()
+            q[sl] = path(min(max(sv, 0.0), 1.0))
+            qd, qdd = np.zeros(14), np.zeros(14)
+            qd[sl] = path(sv, 1) * sd
+            qdd[sl] = path(sv, 2) * sd * sd + path(sv, 1) * sdd
+            servo.period(q, qd, qdd)
+            if res == Result.Finished or (touched and abs(sd) < 1e-9 and abs(sdd) < 1e-9):
+                break
+        return touched
 
     def _serving_spot(self) -> np.ndarray:
         return self.cell.body_position("serving_spot")
@@ -1022,10 +1104,8 @@ class Brew:
             return
         T = grasp.tcp_pose(self.cell, side)
         T[2, 3] += BODY_Z
-        T[2, 3] -= pos[2] - 0.002
-        self.line(side, T, f"setting the {vessel} down")
-        grasp.open_gripper(self.cell, side, 0.025)
-        self._retreat(side)
+        T[2, 3] -= pos[2]
+        self._set_down(side, T, vessel)
         self.event("stop", f"the {vessel} was set down on the table at ({pos[0]:.2f}, {pos[1]:.2f}) m")
 
     # -- the whole job
