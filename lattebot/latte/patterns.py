@@ -125,7 +125,6 @@ class HeartParams:
     cut_speed: float = 0.12  #: m/s: a quick line
     reposition_speed: float = 0.1  #: m/s: lifted, back to the cut's entry
     stop_time: float = 0.2  #: s to stop the flow at the end
-    entry_dwell: float = 0.0  #: s held at the cut's entry, lifted and not pouring, before the line starts
 
 
 def heart(params: HeartParams = HeartParams(), cup: Cup | None = None) -> PourProgram:
@@ -145,7 +144,6 @@ def heart(params: HeartParams = HeartParams(), cup: Cup | None = None) -> PourPr
         # lift, stop pouring, move to the back edge of the blob and start the line there
         b.segment(p.lift_time, height=p.cut_height, flow=0.0)
         b.segment(abs(cut_from - p.design_y) / p.reposition_speed, y=cut_from)
-        b.segment(p.entry_dwell)
         b.segment(0.1, flow=p.cut_flow)
     else:
         b.segment(p.lift_time, height=p.cut_height, flow=p.cut_flow)

@@ -115,6 +115,12 @@ SET_DOWN_FORCE = 2.0
 SET_DOWN_SPEED = 0.015
 
 
+#: Smoothings (s) the pour is planned with, the sharpest first (see Brew.pour). Sharper ones (0.03,
+#: 0.05, 0.07 s) were tried for the heart, tulip and rosetta and none could be followed within the
+#: joint jerk limits: the programs' quick ramps (lowering, lifts, the cut) bind, not the wiggle.
+POUR_SMOOTHING_S = (0.1,)
+
+
 class StepFailed(LattebotError):
     """A step could not be completed; the robot stopped in a safe state."""
 
@@ -685,8 +691,20 @@ class Brew:
 
         program = pattern_program(self.scenario.pattern) if not self.scenario.pattern.endswith(
             (".svg", ".txt", ".csv")) else _drawing_program(self.scenario.pattern)
-        plan = plan_pour(program, self.milk_ml, POUR_STATION, espresso_ml=self.shot_ml)
-        q_start = self._pour_start(plan)
+        # As sharp as the arms can follow: the pour's smoothing rounds a rosetta's 3 Hz wiggle and a
+        # heart's flow edges away, so the least smoothing that both arms follow on time is used.
+        failures = []
+        for sigma in POUR_SMOOTHING_S:
+            station = dataclasses.replace(POUR_STATION, smoothing_s=sigma, tilt_smoothing_s=sigma)
+            plan = plan_pour(program, self.milk_ml, station, espresso_ml=self.shot_ml)
+            try:
+                q_start = self._pour_start(plan)
+                break
+            except StepFailed as exc:
+                failures.append(f"{sigma:.2f} s: {exc}")
+        else:
+            raise StepFailed("the arms cannot follow this pour at any smoothing; " + "; ".join(failures))
+        self.pour_smoothing_s = sigma
         # The cup first, then the pitcher: their paths would cross if both went at once.
         q = self.q()
         q[:7] = q_start[:7]
@@ -715,7 +733,7 @@ class Brew:
         self.cm.hold("left", held_capsule(self.grips.cup, cup_g.outer_radius + 0.005, cup_g.height))
         ex = self.executed_pour
         return (f"poured {ex['poured_ml']:.1f} ml (planned {plan.poured[-1]:.1f}), by F/T {ex['weighed_ml']:.1f} ml; "
-                f"max flow correction {ex['max_correction_deg']:.1f} deg")
+                f"max flow correction {ex['max_correction_deg']:.1f} deg; program smoothed by {sigma:.2f} s")
 
     def _pour_start(self, plan: PourPlan) -> np.ndarray:
         """Both arms' configuration at the start of the pour: for each arm, the IK branches and arm

@@ -88,16 +88,18 @@ class PourStation:
     cup_tilt_deg: float = 12.0
     level_at_ml: float = 110.0
     smoothing_s: float = 0.1
-    #: The pitcher tilt's own smoothing (s): small tilt changes start and stop the flow, and a wrist
-    #: can make them quickly; the cut-through of a heart needs its flow edges sharp.
+    #: The pitcher tilt's (so the flow's) and the spout height's own smoothings (s): the program's
+    #: quick lifts and flow steps need more rounding than its sideways strokes.
     tilt_smoothing_s: float = 0.1
+    height_smoothing_s: float = 0.1
 
     def __post_init__(self) -> None:
         if len(self.centre) != 3 or not all(math.isfinite(v) for v in self.centre):
             raise InputError(f"pour station centre must be three finite numbers (m), got {self.centre}")
         if not 0.0 <= self.cup_tilt_deg <= 25.0:
             raise InputError(f"cup tilt must be 0..25 deg (more spills the espresso), got {self.cup_tilt_deg}")
-        if not (0.02 <= self.smoothing_s <= 0.5 and 0.01 <= self.tilt_smoothing_s <= 0.5):
+        if not (0.02 <= self.smoothing_s <= 0.5 and 0.01 <= self.tilt_smoothing_s <= 0.5
+                and 0.01 <= self.height_smoothing_s <= 0.5):
             raise InputError(f"pour smoothing must be 0.02..0.5 s (tilt 0.01..0.5 s), got {self.smoothing_s}, "
                              f"{self.tilt_smoothing_s}")
 
@@ -204,7 +206,9 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
     s["flow"] = np.where((t < LEAD_IN_S) | (t > LEAD_IN_S + program.duration), 0.0, s["flow"])
     sigma = station.smoothing_s * PLAN_RATE
     smooth = lambda a: gaussian_filter1d(np.asarray(a, dtype=float), sigma, mode="nearest")  # noqa: E731
-    x, y, height = smooth(s["x"]), smooth(s["y"]), smooth(s["height"])
+    x, y = smooth(s["x"]), smooth(s["y"])
+    height = gaussian_filter1d(np.asarray(s["height"], dtype=float), station.height_smoothing_s * PLAN_RATE,
+                               mode="nearest")
     flow_wanted = np.maximum(gaussian_filter1d(np.asarray(s["flow"], dtype=float), station.tilt_smoothing_s * PLAN_RATE,
                                                mode="nearest"), 0.0)
     # Tilt for the wanted flow, with the milk the program has poured so far.
