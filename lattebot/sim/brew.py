@@ -830,8 +830,7 @@ class Brew:
         beta = 1.0 / (CORRECTION_FILTER_S * 250.0)
         delta_prev = np.zeros(7)
         delta_v_prev = np.zeros(7)
-        milk = self.milk_ml  # the plant's truth from here on is the sim's liquid ledger
-        milk_true = cell.liquid_ml["pitcher"]
+        milk_true = cell.liquid_ml["pitcher"]  # the plant's truth from here on: the sim's liquid ledger
         cup_ml = cell.liquid_ml["cup"]
         weigh0 = None
         weighed = 0.0
@@ -843,7 +842,6 @@ class Brew:
                                                 "plan_x", "plan_y", "plan_height")}
 
         n = len(plan.t)
-        tail = 0
         spilled, max_corr = 0.0, 0.0
         import mujoco
 
@@ -859,12 +857,10 @@ class Brew:
         frame = rot_z(plan.station.frame_yaw)
         plan_local = (plan.lip - np.asarray(plan.station.centre)) @ frame
         plan_height = plan.lip[:, 2] - (plan.station.centre[2] + plan.level - plan.level[0])
-        for k in range(n + tail):
-            kk = min(k, n - 1)
-            # measured poured volume from the right wrist (tared at the start, low-passed)
-            # The payload's weight from the vertical force (bias compensated, low-passed). Taking the
-            # TCP's measured acceleration out (m (g - a)) made it worse: the tilting pitcher's centre
-            # of mass does not move with the TCP.
+        for k in range(n):
+            # The poured volume from the right wrist: the vertical force, bias compensated, low-passed,
+            # tared in the lead-in. (Taking the TCP's measured acceleration out, m (g - a), made it
+            # worse: the tilting pitcher's centre of mass does not move with the TCP.)
             fz = -float(self.force_world("right")[2]) / GRAVITY
             filt = fz if filt is None else filt + alpha * (fz - filt)
             if k == TARE_SAMPLE:
@@ -873,8 +869,8 @@ class Brew:
                 weighed = (weigh0 - filt) / (MILK_DENSITY * 1e-6)
             # The correction holds its last value while the plan pours nothing (a step back to zero
             # would jerk the wrist), and is learnt only while milk flows.
-            if plan.flow[kk] > 0.5 and k < n and weigh0 is not None:
-                err = plan.poured[kk] - weighed
+            if plan.flow[k] > 0.5 and weigh0 is not None:
+                err = plan.poured[k] - weighed
                 integral = float(np.clip(integral + err * dt, -FLOW_CORRECTION_MAX_DEG / FLOW_INTEGRAL_DEG_PER_ML_S,
                                          FLOW_CORRECTION_MAX_DEG / FLOW_INTEGRAL_DEG_PER_ML_S))
                 corr = float(np.clip(FLOW_GAIN_DEG_PER_ML * err + FLOW_INTEGRAL_DEG_PER_ML_S * integral,
@@ -887,15 +883,15 @@ class Brew:
             fade = float(np.clip((n - 1 - k) / (TAIL_S * 250.0), 0.0, 1.0))
             applied = corr_s3 * fade**3 * (10.0 - 15.0 * fade + 6.0 * fade**2)
             max_corr = max(max_corr, abs(applied))
-            tilt_cmd = max(0.0, plan.pitcher_tilt[kk] + applied)
+            tilt_cmd = max(0.0, plan.pitcher_tilt[k] + applied)
             # The nominal pour (planned offline, inside the limits) plus the flow correction: the right
             # arm's joints for the corrected pitcher pose, nearest the nominal ones.
-            q_nom = np.concatenate([nominal_l.q[kk, :7], nominal_r.q[kk, 7:]])
-            qd_nom = np.concatenate([nominal_l.qd[kk, :7], nominal_r.qd[kk, 7:]])
-            qdd_nom = np.concatenate([nominal_l.qdd[kk, :7], nominal_r.qdd[kk, 7:]])
+            q_nom = np.concatenate([nominal_l.q[k, :7], nominal_r.q[k, 7:]])
+            qd_nom = np.concatenate([nominal_l.qd[k, :7], nominal_r.qd[k, 7:]])
+            qdd_nom = np.concatenate([nominal_l.qdd[k, :7], nominal_r.qdd[k, 7:]])
             delta = np.zeros(7)
             if abs(applied) > 1e-6:
-                T_p = to_body(plan.pitcher_pose(kk, tilt_cmd) @ self.grips.pitcher)
+                T_p = to_body(plan.pitcher_pose(k, tilt_cmd) @ self.grips.pitcher)
                 try:
                     delta = arms["right"].ik_nearest(T_p, q_nom[7:], frame="tcp", psi=psi_r) - q_nom[7:]
                 except LattebotError as exc:
@@ -943,14 +939,14 @@ class Brew:
                 else:
                     spilled += vol
                 milk_true -= vol
-            if k % 5 == 0 or k == n + tail - 1:
+            if k % 5 == 0 or k == n - 1:
                 cell.set_liquid("pitcher", max(milk_true, 0.0), MILK_DENSITY)
                 cell.set_liquid("cup", min(cup_ml, cup.brim_ml), COFFEE_DENSITY)
             for key, v in (("t", k * dt), ("x", x), ("y", y), ("height", h), ("flow", flow), ("cup_tilt", cup_tilt),
-                           ("target", plan.poured[kk]), ("weighed", weighed), ("tilt_cmd", tilt_cmd),
+                           ("target", plan.poured[k]), ("weighed", weighed), ("tilt_cmd", tilt_cmd),
                            ("cup_in_hand", in_hand[0]), ("pitcher_in_hand", in_hand[1]), ("contact", worst),
-                           ("fz", fz_raw), ("plan_x", plan_local[kk, 0]), ("plan_y", plan_local[kk, 1]),
-                           ("plan_height", plan_height[kk])):
+                           ("fz", fz_raw), ("plan_x", plan_local[k, 0]), ("plan_y", plan_local[k, 1]),
+                           ("plan_height", plan_height[k])):
                 rec[key].append(v)
         poured = float(np.sum(rec["flow"]) * dt)
         self.executed_pour = {k: np.asarray(v) for k, v in rec.items()}
