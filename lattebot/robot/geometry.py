@@ -79,6 +79,14 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     return q if q[0] >= 0 else -q
 
 
+def transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The 4x4 homogeneous transform of rotation R (3, 3) and translation p (3,) m."""
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = p
+    return T
+
+
 def pose_matrix(position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
     """4x4 pose from a position (m) and a (w, x, y, z) quaternion."""
     T = np.eye(4)

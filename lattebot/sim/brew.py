@@ -31,13 +31,14 @@ from lattebot.motion.joint_move import PlanningError
 from lattebot.motion.limits import CartesianLimits, default_limits
 from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
-from lattebot.robot.description import SMART_GRIPPER_COG, SMART_GRIPPER_MASS
+from lattebot.robot.description import SMART_GRIPPER_MASS
 from lattebot.sim import grasp, perception
 from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
 from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
 from lattebot.task import recipe
-from lattebot.task.pour_plan import PourPlan, PourStation, plan_pour, stop_tilt
-from lattebot.task.pour_plan import LEAD_IN_S, TAIL_S, spout_direction
+from lattebot.task.pour_plan import PourPlan, PourStation, plan_pour
+from lattebot.robot.geometry import transform
+from lattebot.task.pour_plan import LEAD_IN_S, TAIL_S, lip_local, rot_x, rot_z, spout_direction
 
 
 def pour_plan_spout(plan: PourPlan) -> np.ndarray:
@@ -59,7 +60,7 @@ PITCHER_GRIP_DIP = math.radians(40.0)
 MILK_RESERVE_ML = 60.0
 
 
-def _rot_x(a: float) -> np.ndarray:
+def rot_x(a: float) -> np.ndarray:
     c, s = math.cos(a), math.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 #: Cartesian limits of the approach, lift and place lines (m/s, m/s^2, m/s^3; rad/s ...). The seed's
@@ -165,18 +166,6 @@ class JobLog:
 
 
 # ----------------------------------------------------------------------------------------- geometry
-def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
-
-
-def _yaw(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def to_body(T_table: np.ndarray) -> np.ndarray:
     """Table frame pose -> yumi_body pose."""
     T = T_table.copy()
@@ -207,8 +196,8 @@ class Grips:
         # Pitcher: from behind the handle, the tool pointing at the pitcher PITCHER_GRIP_DIP below
         # horizontal. Tilting the pitcher to pour then turns the wrist about the grip instead of
         # swinging it over the cup, as a grip from above would.
-        return cls(_pose(DOWN @ _rot_x(CUP_GRIP_LEAN), cup),
-                   _pose(BEHIND @ _rot_x(PITCHER_GRIP_DIP), site_in_body(cell, "pitcher_handle")))
+        return cls(transform(DOWN @ rot_x(CUP_GRIP_LEAN), cup),
+                   transform(BEHIND @ rot_x(PITCHER_GRIP_DIP), site_in_body(cell, "pitcher_handle")))
 
 
 def held_capsule(grip: np.ndarray, radius: float, height: float) -> Capsule:
@@ -416,7 +405,7 @@ class Brew:
                 continue
             y = 0.25 if side == "left" else -0.25
             try:
-                via[sl] = self.ik_near(side, _pose(DOWN, np.array([0.33, y, 0.28])), q0[sl])
+                via[sl] = self.ik_near(side, transform(DOWN, np.array([0.33, y, 0.28])), q0[sl])
             except StepFailed:
                 break
         else:
@@ -549,7 +538,7 @@ class Brew:
                 self.progress(name)
 
     def cup_grasp_pose(self, cup_xy: np.ndarray) -> np.ndarray:
-        T_cup = _pose(_yaw(self.scenario.cup.yaw), np.array([cup_xy[0], cup_xy[1], 0.0]))
+        T_cup = transform(rot_z(self.scenario.cup.yaw), np.array([cup_xy[0], cup_xy[1], 0.0]))
         return T_cup @ self.grips.cup
 
     def grasp_cup(self) -> str:
@@ -620,7 +609,7 @@ class Brew:
         cup_g = self.cell.config.cup_geometry
         spout = self.cell.site_position("espresso_spout")
         cup_origin = np.array([spout[0] - SPOUT_OFFSET, spout[1], spout[2] - SPOUT_GAP - cup_g.height])
-        T_cup = _pose(_yaw(math.pi), cup_origin)  # handle towards the robot, away from the machine
+        T_cup = transform(rot_z(math.pi), cup_origin)  # handle towards the robot, away from the machine
         T_tcp = T_cup @ self.grips.cup
         q = self.q()
         q[:7] = self.ik_near("left", T_tcp, q[:7])
@@ -658,7 +647,7 @@ class Brew:
 
     def pick_pitcher(self) -> str:
         p = self.scenario.pitcher
-        T = _pose(_yaw(p.yaw), np.array([p.x, p.y, 0.0])) @ self.grips.pitcher
+        T = transform(rot_z(p.yaw), np.array([p.x, p.y, 0.0])) @ self.grips.pitcher
         grasp.open_gripper(self.cell, "right", 0.025)
         self.move_above("right", T, "moving above the pitcher handle")
         Servo(self.cell).hold(0.3)
@@ -847,13 +836,9 @@ class Brew:
 
         bid = {v: mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_BODY, v) for v in ("cup", "pitcher")}
         tcp_site = {s: mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_SITE, f"tcp_{s[0]}") for s in ("left", "right")}
-        from lattebot.task.pour_plan import lip_local
-
         lip_p = lip_local(pitcher)
         level0 = float(plan.level[0])
         dt = 1.0 / 250.0
-        from lattebot.task.pour_plan import rot_z
-
         frame = rot_z(plan.station.frame_yaw)
         plan_local = (plan.lip - np.asarray(plan.station.centre)) @ frame
         plan_height = plan.lip[:, 2] - (plan.station.centre[2] + plan.level - plan.level[0])
@@ -960,7 +945,7 @@ class Brew:
         """The pitcher back to its place first (it is between the cup and the serving spot), then
         the cup onto the coaster with the first handle direction the left arm can set it down with."""
         p = self.scenario.pitcher
-        T_pit = _pose(_yaw(p.yaw), np.array([p.x, p.y, 0.0])) @ self.grips.pitcher
+        T_pit = transform(rot_z(p.yaw), np.array([p.x, p.y, 0.0])) @ self.grips.pitcher
         up = np.array([0.0, 0.0, recipe.APPROACH_HEIGHT])
         q = self.q()
         q[7:] = self.ik_near("right", _shift(T_pit, up), q[7:])
@@ -972,7 +957,7 @@ class Brew:
         s = self._serving_spot()
         q = self.q()
         for yaw in SERVE_YAWS:
-            T_cup = _pose(_yaw(yaw), np.array([s[0], s[1], s[2]])) @ self.grips.cup
+            T_cup = transform(rot_z(yaw), np.array([s[0], s[1], s[2]])) @ self.grips.cup
             capsule = self.cm.held["left"]
             try:
                 q[:7] = self.ik_near("left", _shift(T_cup, up), q[:7])

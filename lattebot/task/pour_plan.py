@@ -35,7 +35,7 @@ from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d
 from lattebot.errors import InputError
 from lattebot.latte.pitcher import Cup, Pitcher
 from lattebot.latte.program import PourProgram
-from lattebot.robot.geometry import rot
+from lattebot.robot.geometry import rot, transform
 
 #: Degrees below the onset of flow that the pitcher rocks back to when the program stops pouring.
 STOP_MARGIN_DEG = 4.0
@@ -133,22 +133,15 @@ class PourPlan:
     def duration(self) -> float:
         return float(self.t[-1])
 
-    def pitcher_pose(self, k: int, tilt_deg: float | None = None) -> np.ndarray:
+    def pitchertransform(self, k: int, tilt_deg: float | None = None) -> np.ndarray:
         """Pitcher body pose (4, 4), table frame, at sample k; ``tilt_deg`` overrides the tilt
         about the lip (the flow controller's correction)."""
         R = self.pitcher_R[k] if tilt_deg is None else pitcher_rotation(tilt_deg, self.station.frame_yaw)
-        return _pose(R, self.lip[k] - R @ lip_local(self.pitcher))
+        return transform(R, self.lip[k] - R @ lip_local(self.pitcher))
 
-    def cup_pose(self, k: int) -> np.ndarray:
+    def cuptransform(self, k: int) -> np.ndarray:
         """Cup body pose (4, 4), table frame, at sample k."""
-        return _pose(self.cup_R[k], self.cup_origin[k])
-
-
-def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
+        return transform(self.cup_R[k], self.cup_origin[k])
 
 
 def lip_local(pitcher: Pitcher) -> np.ndarray:
