@@ -133,13 +133,13 @@ class PourPlan:
     def duration(self) -> float:
         return float(self.t[-1])
 
-    def pitchertransform(self, k: int, tilt_deg: float | None = None) -> np.ndarray:
+    def pitcher_pose(self, k: int, tilt_deg: float | None = None) -> np.ndarray:
         """Pitcher body pose (4, 4), table frame, at sample k; ``tilt_deg`` overrides the tilt
         about the lip (the flow controller's correction)."""
         R = self.pitcher_R[k] if tilt_deg is None else pitcher_rotation(tilt_deg, self.station.frame_yaw)
         return transform(R, self.lip[k] - R @ lip_local(self.pitcher))
 
-    def cuptransform(self, k: int) -> np.ndarray:
+    def cup_pose(self, k: int) -> np.ndarray:
         """Cup body pose (4, 4), table frame, at sample k."""
         return transform(self.cup_R[k], self.cup_origin[k])
 
