@@ -84,7 +84,7 @@ FLOW_CORRECTION_MAX_DEG = 6.0
 #: Time constant of the F/T low-pass filter used to weigh the pour (s).
 WEIGH_FILTER_S = 0.3
 #: Time constant (s) of each of the three low-pass stages the flow correction goes through.
-CORRECTION_FILTER_S = 0.1
+CORRECTION_FILTER_S = 0.15
 #: The pour's setpoint at which the wrist sensor is tared: at rest, before the lead-in ends.
 TARE_SAMPLE = int(round((LEAD_IN_S - 0.1) * 250))
 
@@ -788,6 +788,28 @@ class Brew:
         raise StepFailed("no pair of arm configurations keeps the arms clear of each other through the pour "
                          f"(first problems: {'; '.join(sorted(set(why))[:3])})")
 
+    def _come_to_rest(self, servo: Servo, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
+        """Bring the arms from a commanded state to rest under the planning limits (Ruckig, velocity
+        interface), so that the next motion, which starts at rest, joins it without a jerk."""
+        from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
+
+        if np.abs(qd).max() < 1e-9 and np.abs(qdd).max() < 1e-9:
+            return
+        otg, inp, out = Ruckig(14, 1.0 / servo.rate), InputParameter(14), OutputParameter(14)
+        inp.control_interface = ControlInterface.Velocity
+        inp.current_position, inp.current_velocity, inp.current_acceleration = q, qd, qdd
+        inp.target_velocity, inp.target_acceleration = np.zeros(14), np.zeros(14)
+        inp.max_velocity = PLANNING_LIMITS.velocity
+        inp.max_acceleration = PLANNING_LIMITS.acceleration
+        inp.max_jerk = PLANNING_LIMITS.jerk
+        for _ in range(int(2 * servo.rate)):
+            res = otg.update(inp, out)
+            out.pass_to_input(inp)
+            servo.period(np.array(out.new_position), np.array(out.new_velocity), np.array(out.new_acceleration),
+                         servo.fingers)
+            if res == Result.Finished:
+                break
+
     def _pour_trajectories(self, plan: PourPlan, ql: np.ndarray, psil: float, qr: np.ndarray,
                            psir: float) -> tuple[Trajectory, Trajectory] | None:
         """Both arms' joint trajectories (250 Hz) through the whole pour, or None if either would have
@@ -933,6 +955,7 @@ class Brew:
                            ("fz", fz_raw), ("plan_x", plan_local[k, 0]), ("plan_y", plan_local[k, 1]),
                            ("plan_height", plan_height[k])):
                 rec[key].append(v)
+        self._come_to_rest(servo, q_cmd, qd_cmd, qdd_cmd)
         poured = float(np.sum(rec["flow"]) * dt)
         self.executed_pour = {k: np.asarray(v) for k, v in rec.items()}
         self.executed_pour.update(poured_ml=poured, spilled_ml=spilled, weighed_ml=weighed, max_correction_deg=max_corr,
