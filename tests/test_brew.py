@@ -148,7 +148,9 @@ def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point(default_brew)
     white = np.load(out / "foam.npy") > 0.5
     shape = analysis.heart_shape(white, meta["pixel_size_mm"] / 1000)
     assert 0.03 < shape.width < 0.07
-    assert shape.point_length > 0.004  # the cut-through pulled a point out of the blob
+    # The cut-through pulled a point out of the blob: pointier than a round blob of the same width
+    # (whose edge at a quarter width is 0.134 radii above its bottom), by at least a millimetre.
+    assert shape.point_length > 0.134 * shape.width / 2 + 0.001
     assert meta["white_fraction"] > 0.15
 
 

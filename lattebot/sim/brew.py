@@ -84,7 +84,7 @@ FLOW_CORRECTION_MAX_DEG = 6.0
 #: Time constant of the F/T low-pass filter used to weigh the pour (s).
 WEIGH_FILTER_S = 0.3
 #: Time constant (s) of each of the three low-pass stages the flow correction goes through.
-CORRECTION_FILTER_S = 0.15
+CORRECTION_FILTER_S = 0.1
 #: The pour's setpoint at which the wrist sensor is tared: at rest, before the lead-in ends.
 TARE_SAMPLE = int(round((LEAD_IN_S - 0.1) * 250))
 
