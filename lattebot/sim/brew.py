@@ -116,10 +116,10 @@ SET_DOWN_FORCE = 2.0
 SET_DOWN_SPEED = 0.015
 
 
-#: Smoothings (s) the pour is planned with, the sharpest first (see Brew.pour). Sharper ones (0.03,
-#: 0.05, 0.07 s) were tried for the heart, tulip and rosetta and none could be followed within the
-#: joint jerk limits: the programs' quick ramps (lowering, lifts, the cut) bind, not the wiggle.
-POUR_SMOOTHING_S = (0.1,)
+#: Smoothings (s) of the spout's sideways path the pour is planned with, the sharpest first (see
+#: Brew.pour); height and tilt are always smoothed by 0.1 s. With the robot's barista parameters
+#: (pour_plan.robot_program) the rosetta's wiggle is followed at 0.07 s; the heart needs 0.1 s.
+POUR_SMOOTHING_S = (0.07, 0.1)
 
 
 class StepFailed(LattebotError):
@@ -676,15 +676,15 @@ class Brew:
 
     # .. the pour
     def pour(self) -> str:
-        from lattebot.latte.patterns import pattern_program
+        from lattebot.task.pour_plan import robot_program
 
-        program = pattern_program(self.scenario.pattern) if not self.scenario.pattern.endswith(
+        program = robot_program(self.scenario.pattern) if not self.scenario.pattern.endswith(
             (".svg", ".txt", ".csv")) else _drawing_program(self.scenario.pattern)
         # As sharp as the arms can follow: the pour's smoothing rounds a rosetta's 3 Hz wiggle and a
         # heart's flow edges away, so the least smoothing that both arms follow on time is used.
         failures = []
         for sigma in POUR_SMOOTHING_S:
-            station = dataclasses.replace(POUR_STATION, smoothing_s=sigma, tilt_smoothing_s=sigma)
+            station = dataclasses.replace(POUR_STATION, smoothing_s=sigma)
             plan = plan_pour(program, self.milk_ml, station, espresso_ml=self.shot_ml)
             try:
                 q_start = self._pour_start(plan)

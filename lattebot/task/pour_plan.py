@@ -273,6 +273,23 @@ def _aim_inside(x: np.ndarray, y: np.ndarray, height: np.ndarray, flow: np.ndarr
     return x - smooth(shift_x), y - smooth(shift_y)
 
 
+def robot_program(name: str) -> PourProgram:
+    """A named pattern's pour program with the robot's barista parameters: the same strokes, its
+    quick moves (lowering to the design height, lifts, the cut) slower, so that a lightly smoothed
+    program stays inside the arms' jerk limits. Measured on the rosetta: its leaves survive (chevron
+    lean 0.20 at 0.07 s smoothing, 0.19 unsmoothed with the default parameters)."""
+    from lattebot.latte import patterns
+
+    base = patterns.BaseParams(lower_time=1.0)
+    if name == "heart":
+        return patterns.heart(patterns.HeartParams(base=base, lift_time=0.4, reposition_speed=0.06))
+    if name == "tulip":
+        return patterns.tulip(patterns.TulipParams(base=base, cut_speed=0.1))
+    if name == "rosetta":
+        return patterns.rosetta(patterns.RosettaParams(base=base, lift_time=0.4, cut_speed=0.1))
+    return patterns.pattern_program(name)  # raises the unknown-pattern error
+
+
 def lowest_rim_margin(plan: PourPlan) -> float:
     """Smallest height (m) of the cup's lowest rim point above the liquid surface over the pour:
     negative means the tilted cup spills."""
