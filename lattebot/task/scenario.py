@@ -164,7 +164,7 @@ def prop_circles(prop: str, placement: Placement) -> list[tuple[float, float, fl
     """What a prop covers on the table, as circles (x, y, radius) in the table frame (m): its body and
     its handle, from the workcell's geometry (the handle points along the prop's yaw: +x for the cup,
     -x for the pitcher)."""
-    from lattebot.sim.scene import CupGeometry, PitcherGeometry  # the workcell's geometry, one copy
+    from lattebot.latte.vessels import CupGeometry, PitcherGeometry  # the workcell's geometry, one copy
 
     if prop == "cup":
         g = CupGeometry()
