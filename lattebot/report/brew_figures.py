@@ -12,6 +12,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from lattebot.report.trajectory_plots import save_figure  # noqa: E402
+
 
 def plot_ft(t: np.ndarray, force: np.ndarray, torque: np.ndarray, steps: Sequence[tuple[str, float, float]],
             path: str | Path, title: str = "flange force/torque sensors") -> Path:
@@ -42,9 +44,4 @@ def plot_ft(t: np.ndarray, force: np.ndarray, torque: np.ndarray, steps: Sequenc
                      va="bottom", fontsize=8, rotation=20)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(title, y=0.995)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)

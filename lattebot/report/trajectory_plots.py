@@ -39,9 +39,14 @@ def plot_arm(trajectory: Trajectory, side: str, path: str | Path, limits: JointL
     axes[0].legend(ncol=4, fontsize=8, loc="upper right")
     axes[-1].set_xlabel("time (s)")
     fig.suptitle(title or f"{side} arm: joint position, velocity and acceleration (dashed: limits)")
+    return save_figure(fig, path)
+
+
+def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:  # type: ignore[no-untyped-def]
+    """Lay out, write (creating the folder) and close a figure; returns its path."""
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
