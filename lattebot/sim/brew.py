@@ -232,7 +232,7 @@ class Brew:
         self._inject_faults()
         self.grips = Grips.of(self.cell)
         self.log = JobLog(video=video)
-        self.cell.observers = [self.log]  # type: ignore[attr-defined]
+        self.cell.observers.append(self.log)
         self.report = BrewReport(pattern=scenario.pattern)
         self.report.cup_position_true = [round(true_cup.x, 5), round(true_cup.y, 5)]
         self.progress = progress
@@ -626,13 +626,13 @@ class Brew:
             if shot["k"] % 10 == 0 or shot["ml"] >= target:
                 self.cell.set_liquid("cup", shot["ml"], COFFEE_DENSITY)
 
-        self.cell.observers.append(dispense)  # type: ignore[attr-defined]
+        self.cell.observers.append(dispense)
         try:
             pitcher_detail = self.pick_pitcher()
             while shot["ml"] < target:
                 Servo(self.cell).hold(0.2)
         finally:
-            self.cell.observers.remove(dispense)  # type: ignore[attr-defined]
+            self.cell.observers.remove(dispense)
         m = self.payload("left")
         expected = self.cell.vessel_mass("cup", with_liquid=False) + target * COFFEE_DENSITY * 1e-6
         if abs(m - expected) > recipe.PAYLOAD_TOLERANCE * expected:

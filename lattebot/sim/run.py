@@ -190,7 +190,7 @@ class Servo:
             d.ctrl[c.arm_actuators] = q + (ff + self.kv * qd) / self.kp
             mujoco.mj_step(m, d)
         self.q_ref, self.qd_ref, self.qdd_ref, self.ff = q1, qd1, qdd1, ff1
-        for observe in getattr(c, "observers", ()):
+        for observe in c.observers:
             observe(self)
 
     def hold(self, duration: float, fingers: np.ndarray | None = None,

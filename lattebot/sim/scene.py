@@ -656,6 +656,9 @@ class Workcell:
     prop_mask: np.ndarray = field(init=False)
     pad_geoms: frozenset = field(init=False)
     liquid_ml: dict = field(init=False)
+    #: Called with the :class:`~lattebot.sim.run.Servo` after every setpoint period, wherever the
+    #: physics is advanced from (a whole-job log, a video, a process such as a pour filling a vessel).
+    observers: list = field(init=False, default_factory=list)
 
     def __post_init__(self) -> None:
         import mujoco
