@@ -24,7 +24,6 @@ import numpy as np
 
 from lattebot.errors import InputError
 
-DESCRIPTION = __doc__.split("\n\n")[1] if __doc__ else ""
 EXIT_HANDLED_FAILURE = 3
 
 
