@@ -184,14 +184,12 @@ def _latte(b, rep, out: Path, progress: bool) -> list[str]:  # type: ignore[no-u
 
 def _append_still(writer, img: np.ndarray, seconds: float) -> None:  # type: ignore[no-untyped-def]
     """Hold the latte's top view at the end of the video, centred on a frame of the video's size."""
-    h = writer.cams[0].height if hasattr(writer.cams[0], "height") else 360
-    w = sum(getattr(c, "width", 480) for c in writer.cams)
-    frame = np.full((h, w, 3), 30, dtype=np.uint8)
     from PIL import Image
 
+    h, w = writer.size
+    frame = np.full((h, w, 3), 30, dtype=np.uint8)
     side = min(h, w)
-    small = np.asarray(Image.fromarray(img[..., :3]).resize((side, side)))
     x0 = (w - side) // 2
-    frame[:, x0:x0 + side] = small[:h]
+    frame[:, x0:x0 + side] = np.asarray(Image.fromarray(img[..., :3]).resize((side, side)))
     for _ in range(int(seconds * writer.fps)):
-        writer._w.append_data(frame)
+        writer.append(frame)

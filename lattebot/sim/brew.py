@@ -8,8 +8,8 @@ spout while the right arm picks up the milk pitcher and weighs it, pour the patt
 pitcher back and go home.
 
 Every motion is planned by :mod:`lattebot.motion` from the *measured* state and executed by
-:func:`lattebot.sim.run.execute`; the pour runs online (an IK target per 250 Hz setpoint, smoothed by
-Ruckig's online trajectory generator under the joint limits). Everything the servos are told, and
+:func:`lattebot.sim.run.execute`; the pour is planned offline for both arms and executed with a small
+online correction of the pitcher tilt (the flow loop). Everything the servos are told, and
 everything the sensors say, is logged at 250 Hz for the whole job (:class:`JobLog`).
 
 Frames: table frame (m) for the workcell, ``yumi_body`` = table + 0.1 m in z for the kinematics.
@@ -26,29 +26,24 @@ import numpy as np
 
 from lattebot.errors import InputError, LattebotError
 from lattebot.motion import cartesian, planner
-from lattebot.motion.collision import Capsule, CollisionModel
+from lattebot.motion.collision import Capsule, CollisionModel, table_height
 from lattebot.motion.joint_move import PlanningError
 from lattebot.motion.limits import CartesianLimits, default_limits
 from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_MASS
+from lattebot.robot.geometry import transform
 from lattebot.sim import grasp, perception
 from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
 from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
 from lattebot.task import recipe
-from lattebot.task.pour_plan import PourPlan, PourStation, plan_pour
-from lattebot.robot.geometry import transform
-from lattebot.task.pour_plan import LEAD_IN_S, TAIL_S, lip_local, rot_x, rot_z, spout_direction
-
-
-def pour_plan_spout(plan: PourPlan) -> np.ndarray:
-    """Horizontal direction (table frame) from the pitcher towards the cup at this plan's pour."""
-    return spout_direction(plan.station.frame_yaw)
+from lattebot.task.pour_plan import (LEAD_IN_S, TAIL_S, PourPlan, PourStation, lip_local, plan_pour, rot_x, rot_z,
+                                     spout_direction)
 from lattebot.task.recipe import BrewReport, Event, StepRecord
 from lattebot.task.scenario import Placement, Scenario
 
-#: yumi_body is this far above the table frame (m).
-BODY_Z = 0.1
+#: yumi_body is this far above the table frame (m), from the URDF.
+BODY_Z = -table_height()
 #: Tool pointing down, fingers closing along the prop's y axis (rotation in the prop's frame).
 DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 #: Tool pointing along the prop's +x (horizontal), fingers closing along its y, tool y up.
@@ -60,9 +55,6 @@ PITCHER_GRIP_DIP = math.radians(40.0)
 MILK_RESERVE_ML = 60.0
 
 
-def rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 #: Cartesian limits of the approach, lift and place lines (m/s, m/s^2, m/s^3; rad/s ...). The seed's
 #: CoppeliaSim values (0.13 m/s^2, 0.1 m/s^3) make a 7 cm line take 2.5 s; these are still well
 #: inside what the joints allow, which every line is checked against.
@@ -87,10 +79,6 @@ WEIGH_FILTER_S = 0.3
 CORRECTION_FILTER_S = 0.1
 #: The pour's setpoint at which the wrist sensor is tared: at rest, before the lead-in ends.
 TARE_SAMPLE = int(round((LEAD_IN_S - 0.1) * 250))
-
-
-#: Robot-to-environment distance below which a planned pose counts as a clash (m).
-CLASH_MARGIN = 0.0
 
 
 #: Where the pour happens: the pitcher on the cup's right (world -y), the cup's handle towards the robot
@@ -221,13 +209,10 @@ class Brew:
         # A miscalibrated sensor: a constant force bias along the sensor's z, ft_bias times the static
         # reading of the gripper with the full pitcher.
         bias = (0.0, 0.0, float(f.ft_bias) * (SMART_GRIPPER_MASS + 0.385) * GRAVITY)
-        extra = {}
-        for name in ("machine", "serving"):
-            if hasattr(scenario, name) and name in {x.name for x in dataclasses.fields(SceneConfig)}:
-                extra[name] = getattr(scenario, name)
         self.config = SceneConfig(visual_meshes=visual_meshes, cup=true_cup, pitcher=scenario.pitcher,
+                                  machine=scenario.machine, serving=scenario.serving,
                                   pitcher_milk_ml=scenario.milk_ml + MILK_RESERVE_ML,
-                                  ft=FTConfig(force_bias=bias, seed=scenario.seed), **extra)
+                                  ft=FTConfig(force_bias=bias, seed=scenario.seed))
         self.cell = Workcell.build(self.config)
         self._inject_faults()
         self.grips = Grips.of(self.cell)
@@ -242,7 +227,6 @@ class Brew:
         # and the workcell's meshes (checked in clashes) have the last word.
         self.pour_cm = CollisionModel(clearance=0.0)
         self.executed_pour: dict | None = None
-        self.motions: list[tuple[float, str, float]] = []  # (start s, what, duration s) of every planned motion
         self.t0 = float(self.cell.data.time)
 
     # -- faults
@@ -272,6 +256,12 @@ class Brew:
     def q(self) -> np.ndarray:
         return self.cell.arm_q()
 
+    def _hold_capsule(self, side: str) -> None:
+        """Attach the vessel this arm holds to the capsule model (5 mm beyond its rim)."""
+        vessel, grip = (("cup", self.grips.cup) if side == "left" else ("pitcher", self.grips.pitcher))
+        g = self.cell.config.cup_geometry if vessel == "cup" else self.cell.config.pitcher_geometry
+        self.cm.hold(side, held_capsule(grip, g.outer_radius + 0.005, g.height))
+
     # -- the workcell's own geometry as a path check (the machine, props, table)
     def clashes(self, q: np.ndarray, stride: int = 5, props: dict[str, np.ndarray] | None = None) -> str | None:
         """First robot contact with the workcell's geometry (machine, table, a prop not held) along
@@ -279,28 +269,19 @@ class Brew:
         ``props`` may give the cup's and pitcher's body poses (N, 4, 4, table frame) along q."""
         import mujoco
 
+        m = self.cell.model
         if not hasattr(self, "_scratch"):
-            import copy
-
-            # A copy of the model whose environment and props report contacts 1 cm early: a pose that
-            # merely grazes the machine is a clash too (the force guard would trip on it).
-            self._scratch_model = copy.copy(self.cell.model)
-            mm = self._scratch_model
-            robot_geom = self.cell.robot_mask[mm.geom_bodyid]
-            mm.geom_margin[~robot_geom] = CLASH_MARGIN
-            self._scratch = mujoco.MjData(mm)
+            self._scratch = d = mujoco.MjData(m)
             # robot-robot pairs in contact at the ready pose (finger pads on their gripper...) are not clashes
-            mujoco.mj_resetDataKeyframe(mm, self._scratch, 0)
-            mujoco.mj_kinematics(mm, self._scratch)
-            mujoco.mj_collision(mm, self._scratch)
-            dd = self._scratch
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_collision(m, d)
+            self._resting_pairs = {(int(m.geom_bodyid[d.contact[i].geom1]), int(m.geom_bodyid[d.contact[i].geom2]))
+                                   for i in range(d.ncon)}
             self._hand_bodies = []
             for i in range(2):
-                fingers = {int(mm.dof_bodyid[a]) for a in self.cell.finger_dofadr[i]}
-                self._hand_bodies.append(fingers | {int(mm.body_parentid[b]) for b in fingers})
-            self._resting_pairs = {(int(mm.geom_bodyid[dd.contact[i].geom1]), int(mm.geom_bodyid[dd.contact[i].geom2]))
-                                   for i in range(dd.ncon)}
-        m = self._scratch_model
+                fingers = {int(m.dof_bodyid[a]) for a in self.cell.finger_dofadr[i]}
+                self._hand_bodies.append(fingers | {int(m.body_parentid[b]) for b in fingers})
         d = self._scratch
         d.qpos[:] = self.cell.data.qpos
         idx = list(range(0, len(q), stride)) + [len(q) - 1]
@@ -324,11 +305,14 @@ class Brew:
             mujoco.mj_collision(m, d)
             for i in range(d.ncon):
                 c = d.contact[i]
-                if c.dist > (CLASH_MARGIN if c.exclude == 0 and self._is_env_pair(m, c) else -0.001):
-                    continue
                 b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
                 r1, r2 = self.cell.robot_mask[b1], self.cell.robot_mask[b2]
                 if not (r1 or r2):
+                    continue
+                # Any penetration of the static environment counts (active contacts); 1 mm of slack
+                # for the rest.
+                env = c.exclude == 0 and r1 != r2 and not self.cell.prop_mask[b2 if r1 else b1]
+                if c.dist > (0.0 if env else -0.001):
                     continue
                 if r1 and r2:  # within the robot: a link folding onto its own gripper or arm
                     if (b1, b2) in self._resting_pairs or (b2, b1) in self._resting_pairs:
@@ -342,16 +326,8 @@ class Brew:
                 return f"{m.body(robot).name} would touch {name} at sample {k}"
         return None
 
-    def _is_env_pair(self, m, c) -> bool:  # type: ignore[no-untyped-def]
-        """One side of the contact is the robot and the other the static environment (not a prop)."""
-        b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
-        r1, r2 = self.cell.robot_mask[b1], self.cell.robot_mask[b2]
-        other = b2 if r1 else b1
-        return bool(r1 != r2) and not self.cell.prop_mask[other]
-
     # -- motion primitives (plan from the measured state, then execute)
     def _execute(self, traj: Trajectory, what: str, on_setpoint=None) -> None:  # type: ignore[no-untyped-def]
-        self.motions.append((round(self.now(), 3), what, round(float(traj.t[-1]), 3)))
         r = execute(self.cell, traj, RunConfig(hold_after=0.0), on_setpoint=on_setpoint, start="measured")
         self.report.max_tracking_error_rad = max(self.report.max_tracking_error_rad, r.tracking_max)
         if not r.completed:
@@ -466,7 +442,7 @@ class Brew:
                 break
         if best is None:
             raise StepFailed(f"the {side} arm cannot reach {np.round(T_table[:3, 3], 3).tolist()} m (table frame) "
-                             "with the tool pointing down")
+                             "with this tool orientation")
         return best
 
     def _static_clear(self, side: str, q_arm: np.ndarray) -> bool:
@@ -613,7 +589,7 @@ class Brew:
         T_tcp = T_cup @ self.grips.cup
         q = self.q()
         q[:7] = self.ik_near("left", T_tcp, q[:7])
-        self.cm.hold("left", held_capsule(self.grips.cup, cup_g.outer_radius + 0.005, cup_g.height))
+        self._hold_capsule("left")
         self.joint_move(q, "bringing the cup under the espresso spout")
         shot = {"ml": 0.0, "k": 0}
         target = self.scenario.espresso_ml
@@ -669,9 +645,7 @@ class Brew:
         if m < empty * 0.9:
             raise StepFailed(f"the pitcher lift failed: the sensor feels {m * 1e3:.0f} g")
         self.milk_ml = (m - empty) / (MILK_DENSITY * 1e-6)
-        self.pitcher_mass = m
-        g = self.cell.config.pitcher_geometry
-        self.cm.hold("right", held_capsule(self.grips.pitcher, g.outer_radius + 0.005, g.height))
+        self._hold_capsule("right")
         return f"pitcher {m * 1e3:.0f} g, {self.milk_ml:.0f} ml of milk by weight"
 
     # .. the pour
@@ -693,7 +667,6 @@ class Brew:
                 failures.append(f"{sigma:.2f} s: {exc}")
         else:
             raise StepFailed("the arms cannot follow this pour at any smoothing; " + "; ".join(failures))
-        self.pour_smoothing_s = sigma
         # The cup first, then the pitcher: their paths would cross if both went at once.
         q = self.q()
         q[:7] = q_start[:7]
@@ -701,12 +674,10 @@ class Brew:
         self.cm.hold("left", None)  # from here the pour model keeps the pitcher clear of the cup
         self.joint_move(q_start, "bringing the pitcher to the cup")
         self._run_pour(plan)
-        # pitcher upright and away from the cup
         # Back away from the cup along the pour direction, then stand the pitcher upright. The
         # capsules are too coarse this close to the cup: the workcell's meshes check these moves.
-        pitcher_capsule = self.cm.held["right"]
         self.cm.hold("right", None)
-        away = -pour_plan_spout(plan)
+        away = -spout_direction(plan.station.frame_yaw)
         Tp = plan.pitcher_pose(len(plan.t) - 1, max(0.0, float(plan.pitcher_tilt[-1]) - 25.0))
         Tp[:3, 3] += 0.08 * away + np.array([0.0, 0.0, 0.04])
         q = self.q()
@@ -717,9 +688,8 @@ class Brew:
         q = self.q()
         q[7:] = self.ik_near("right", Tp @ self.grips.pitcher, q[7:])
         self.joint_move(q, "standing the pitcher upright")
-        self.cm.hold("right", pitcher_capsule)
-        cup_g = self.cell.config.cup_geometry
-        self.cm.hold("left", held_capsule(self.grips.cup, cup_g.outer_radius + 0.005, cup_g.height))
+        self._hold_capsule("right")
+        self._hold_capsule("left")
         ex = self.executed_pour
         return (f"poured {ex['poured_ml']:.1f} ml (planned {plan.poured[-1]:.1f}), by F/T {ex['weighed_ml']:.1f} ml; "
                 f"max flow correction {ex['max_correction_deg']:.1f} deg; program smoothed by {sigma:.2f} s")
@@ -779,7 +749,7 @@ class Brew:
                 if full is None:
                     why.append("cannot follow the pour on time at the full rate")
                     continue
-                self.pour_psi_left, self.pour_psi_right = psil, psir
+                self.pour_psi_right = psir
                 self.pour_nominal = full
                 self.cm.hold("right", held["right"])
                 return np.concatenate([ql, qr])

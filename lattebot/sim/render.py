@@ -117,8 +117,17 @@ class VideoWriter:
         self._w = iio2.get_writer(str(self.path), fps=fps, codec="libx264", quality=7, macro_block_size=16)
         self.frames = 0
 
+    @property
+    def size(self) -> tuple[int, int]:
+        """Frame size (height, width) in pixels: the cameras side by side."""
+        return self.cams[0].height, sum(c.width for c in self.cams)
+
     def frame(self) -> None:
-        self._w.append_data(np.concatenate([c.rgb() for c in self.cams], axis=1))
+        self.append(np.concatenate([c.rgb() for c in self.cams], axis=1))
+
+    def append(self, image: np.ndarray) -> None:
+        """Add one frame (height, width, 3) uint8 of :attr:`size`, e.g. a title or a result still."""
+        self._w.append_data(image)
         self.frames += 1
 
     def __call__(self, cell: Workcell, t: float) -> None:

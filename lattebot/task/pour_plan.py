@@ -63,13 +63,6 @@ def rot_z(angle: float) -> np.ndarray:
     return rot(np.array([0.0, 0.0, 1.0]), angle)
 
 
-#: Pitcher body in the world at zero tilt during the pour: spout (+x) towards world +y.
-PITCHER_YAW = math.pi / 2
-#: Cup body in the world at zero tilt during the pour: handle (+x) towards the robot (world -x), out
-#: of the way of the pitcher and of the stream's path along y.
-CUP_YAW = math.pi
-
-
 @dataclass(frozen=True)
 class PourStation:
     """Where and how the cup is held for the pour.
@@ -154,21 +147,12 @@ def spout_direction(frame_yaw: float) -> np.ndarray:
     return rot_z(frame_yaw) @ np.array([0.0, -1.0, 0.0])
 
 
-def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotations (N, 3, 3) by ``angle`` (N,) rad about a fixed unit ``axis`` (Rodrigues)."""
-    a = np.atleast_1d(np.asarray(angle, dtype=float))
-    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    s, c = np.sin(a)[:, None, None], np.cos(a)[:, None, None]
-    return np.eye(3) + s * K + (1 - c) * (K @ K)
-
-
 def pitcher_rotation(tilt_deg: float | np.ndarray, frame_yaw: float = math.pi) -> np.ndarray:
     """Pitcher body rotation at the pour: spout (+x) towards the cup, tilted spout-down by ``tilt_deg``."""
     s = spout_direction(frame_yaw)
     axis = np.cross(np.array([0.0, 0.0, 1.0]), s)  # spout down = a positive turn about z x s
     yaw = math.atan2(s[1], s[0])
-    R = _axis_rotation(axis, np.deg2rad(tilt_deg)) @ rot_z(yaw)
-    return R[0] if np.ndim(tilt_deg) == 0 else R
+    return rot(axis, np.deg2rad(tilt_deg)) @ rot_z(yaw)
 
 
 def stop_tilt(pitcher: Pitcher, milk_ml: float) -> float:
@@ -237,7 +221,7 @@ def plan_pour(program: PourProgram, milk_start_ml: float, station: PourStation =
     # Tilt the cup about a horizontal axis through the station point, its rim lowering on the pitcher's side.
     s_dir = spout_direction(station.frame_yaw)
     cup_axis = -np.cross(np.array([0.0, 0.0, 1.0]), s_dir)
-    cup_R = _axis_rotation(cup_axis, np.deg2rad(cup_tilt)) @ rot_z(station.frame_yaw + station.cup_yaw)
+    cup_R = rot(cup_axis, np.deg2rad(cup_tilt)) @ rot_z(station.frame_yaw + station.cup_yaw)
     bottom_to_centre = np.array([0.0, 0.0, float(level[0])])
     cup_origin = centre - cup_R @ bottom_to_centre
     return PourPlan(t, lip, pitcher_rotation(tilt, station.frame_yaw), tilt, cup_R, cup_origin, cup_tilt, flow, poured, level,
