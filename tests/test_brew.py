@@ -139,7 +139,7 @@ def test_the_trajectory_csv_is_the_whole_job_and_within_the_limits(default_brew)
     assert not [v for v in check(traj) if v.kind == "position"]
 
 
-def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point(default_brew):
+def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point_and_notch(default_brew):
     from lattebot.latte import analysis
 
     rep, out = default_brew
@@ -151,6 +151,10 @@ def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point(default_brew)
     # The cut-through pulled a point out of the blob: pointier than a round blob of the same width
     # (whose edge at a quarter width is 0.134 radii above its bottom), by at least a millimetre.
     assert shape.point_length > 0.134 * shape.width / 2 + 0.001
+    # ... and a notch where the cut-through entered (+y): the robot's pour is a heart, not a teardrop
+    # (the weighed flow control and the no-creep grips keep the executed cut on its plan).
+    assert shape.notch_depth > 0.004
+    assert shape.symmetry > 0.85
     assert meta["white_fraction"] > 0.15
 
 

@@ -50,8 +50,14 @@ class HeartShape:
 
 
 def heart_shape(white: np.ndarray, pixel: float) -> HeartShape:
-    """Measure a white blob as a heart whose notch is at +y and point at -y."""
+    """Measure a white blob as a heart whose notch is at +y and point at -y, about its own axis: the
+    blob is first shifted (whole pixels) so that its centroid lies at x = 0, since a pour that landed
+    a few millimetres to the side is still a heart."""
     blob = main_blob(white)
+    if blob.any():
+        n = blob.shape[1]
+        centroid = float((blob.sum(axis=0) * np.arange(n)).sum() / blob.sum())
+        blob = np.roll(blob, int(round((n - 1) / 2 - centroid)), axis=1)
     x, top, bot = edges(blob, pixel)
     cols = np.flatnonzero(np.isfinite(top))
     if cols.size < 3:

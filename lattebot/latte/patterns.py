@@ -123,6 +123,11 @@ class HeartParams:
     cut_from: float | None = 0.03  #: m: where the line starts: just behind the blob (None: where it was poured)
     cut_to: float = -0.03  #: m: and leaves at -y
     cut_speed: float = 0.12  #: m/s: a quick line
+    #: m: the spout's height where the line's flow starts (None: ``cut_height``); lowered to
+    #: ``cut_height`` over the line's first ``entry_length``. A higher entry dives wholly, so a line
+    #: started behind the blob draws nothing on the canvas before it meets the blob.
+    entry_height: float | None = None
+    entry_length: float = 0.01  #: m
     reposition_speed: float = 0.1  #: m/s: lifted, back to the cut's entry
     stop_time: float = 0.2  #: s to stop the flow at the end
 
@@ -142,9 +147,14 @@ def heart(params: HeartParams = HeartParams(), cup: Cup | None = None) -> PourPr
     cut_from = p.design_y if p.cut_from is None else p.cut_from
     if abs(cut_from - p.design_y) > 1e-4:
         # lift, stop pouring, move to the back edge of the blob and start the line there
-        b.segment(p.lift_time, height=p.cut_height, flow=0.0)
+        entry_height = p.cut_height if p.entry_height is None else p.entry_height
+        b.segment(p.lift_time, height=entry_height, flow=0.0)
         b.segment(abs(cut_from - p.design_y) / p.reposition_speed, y=cut_from)
         b.segment(0.1, flow=p.cut_flow)
+        if p.entry_height is not None:
+            step = math.copysign(p.entry_length, p.cut_to - cut_from)
+            b.segment(p.entry_length / p.cut_speed, y=cut_from + step, height=p.cut_height)
+            cut_from += step
     else:
         b.segment(p.lift_time, height=p.cut_height, flow=p.cut_flow)
     b.segment(abs(cut_from - p.cut_to) / p.cut_speed, y=p.cut_to)

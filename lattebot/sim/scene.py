@@ -251,7 +251,7 @@ class _Builder:
         root = self.root
         _sub(root, "compiler", angle="radian", autolimits="true", inertiafromgeom="auto")
         opt = _sub(root, "option", timestep=c.timestep, integrator="implicitfast", cone="elliptic",
-                   impratio="10", gravity=[0, 0, -GRAVITY])
+                   impratio="10", noslip_iterations="4", gravity=[0, 0, -GRAVITY])
         _sub(opt, "flag", multiccd="enable")
         vis = _sub(root, "visual")
         _sub(vis, "global", offwidth=str(max(1280, c.camera_width)), offheight=str(max(960, c.camera_height)))

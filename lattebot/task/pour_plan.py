@@ -266,7 +266,10 @@ def robot_program(name: str) -> PourProgram:
 
     base = patterns.BaseParams(lower_time=1.0)
     if name == "heart":
-        return patterns.heart(patterns.HeartParams(base=base, lift_time=0.4, reposition_speed=0.06))
+        # The cut's flow starts behind the blob and high enough to dive (the tilt that starts it is
+        # smoothed, so the stream is at full strength when it meets the blob's back edge).
+        return patterns.heart(patterns.HeartParams(base=base, lift_time=0.4, reposition_speed=0.06, cut_from=0.045,
+                                                   entry_height=0.055, entry_length=0.005, cut_flow=5.0))
     if name == "tulip":
         return patterns.tulip(patterns.TulipParams(base=base, cut_speed=0.1))
     if name == "rosetta":
