@@ -7,7 +7,8 @@ For each seed, the default scenario with ``cup.position = "random"`` is brewed w
 counts as a success when the latte is served with zero limit violations and no spill (< 0.5 ml, the
 resolution of the pour ledger) and nothing dropped. The speed ratio is robot time (cycle) over wall
 time of planning and simulating the job (the latte-art simulation of the executed pour included),
-both measured in the same run. Results go to benchmarks/results/brew.json.
+both measured in the same run. Each served heart is measured (notch, point, symmetry) and counted
+as recognisable as in tests/test_brew.py. Results go to benchmarks/results/brew.json.
 """
 
 from __future__ import annotations
@@ -45,7 +46,22 @@ def _run(sc) -> dict:  # type: ignore[no-untyped-def]
         t0 = time.perf_counter()
         rep = brew(sc, Path(d), video=False, progress=False)
         rep["wall_s"] = time.perf_counter() - t0
+        if rep["success"] and sc.pattern == "heart":
+            rep["heart"] = _heart(Path(d))
     return rep
+
+
+def _heart(out: Path) -> dict:
+    """The executed heart's shape (mm): notch, point (and what a round blob of its width has), symmetry;
+    ``recognisable`` as in tests/test_brew.py: a notch over 4 mm and a point 1 mm beyond a round blob's."""
+    from lattebot.latte import analysis
+
+    meta = json.loads((out / "latte.json").read_text())
+    s = analysis.heart_shape(np.load(out / "foam.npy") > 0.5, meta["pixel_size_mm"] / 1000)
+    blob_point = 0.134 * s.width / 2
+    return {"notch_mm": round(s.notch_depth * 1e3, 1), "point_mm": round(s.point_length * 1e3, 1),
+            "round_blob_point_mm": round(blob_point * 1e3, 1), "symmetry": round(s.symmetry, 3),
+            "recognisable": bool(s.notch_depth > 0.004 and s.point_length > blob_point + 0.001 and s.symmetry > 0.85)}
 
 
 def _ok(rep: dict) -> bool:
@@ -63,7 +79,7 @@ def main() -> None:
         row = {"seed": seed, "ok": _ok(rep), "success": rep["success"], "cycle_s": rep["cycle_time_s"],
                "wall_s": round(rep["wall_s"], 2), "speed_ratio": rep["speed_ratio"], "poured_ml": rep["poured_ml"],
                "spilled_ml": rep["spilled_ml"], "limit_violations": rep["limit_violations"],
-               "cup": rep["cup_position_true"], "failure": rep["failure"]}
+               "cup": rep["cup_position_true"], "failure": rep["failure"], "heart": rep.get("heart")}
         runs.append(row)
         print(json.dumps(row), flush=True)
     out = {"machine": machine_info(), "runs": runs}
@@ -75,6 +91,8 @@ def main() -> None:
             "cycle_s_max": float(np.max([r["cycle_s"] for r in runs if r["success"]] or [np.nan])),
             "speed_ratio_median": float(np.median([r["speed_ratio"] for r in runs])),
             "spill_ml_max": float(np.max([r["spilled_ml"] for r in runs])),
+            "hearts_recognisable": sum(bool(r["heart"] and r["heart"]["recognisable"]) for r in runs),
+            "notch_mm_median": float(np.median([r["heart"]["notch_mm"] for r in runs if r["heart"]] or [np.nan])),
         }
         print(json.dumps(out["summary"]))
     if args.faults:

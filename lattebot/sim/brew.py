@@ -32,12 +32,13 @@ from lattebot.motion.limits import CartesianLimits, default_limits
 from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_MASS
-from lattebot.robot.geometry import rot, transform
+from lattebot.robot.geometry import transform
 from lattebot.sim import grasp, perception
+from lattebot.sim.flow_control import FlowController, PourWeigher, planned_vertical_accelerations, turn_about
 from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
 from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
 from lattebot.task import recipe
-from lattebot.task.pour_plan import (LEAD_IN_S, PLAN_RATE, TAIL_S, PourPlan, PourStation, lip_local, plan_pour, rot_x, rot_z,
+from lattebot.task.pour_plan import (LEAD_IN_S, PLAN_RATE, PourPlan, PourStation, lip_local, plan_pour, rot_x, rot_z,
                                      spout_direction)
 from lattebot.task.recipe import BrewReport, Event, StepRecord
 from lattebot.task.scenario import Placement, Scenario
@@ -66,22 +67,6 @@ SPOUT_GAP = 0.06
 #: The cup's axis stands this far in front of (towards the robot from) the spout (m): the gripper
 #: holding the handle then clears the machine's head; the shot lands 2 cm off the cup's centre.
 SPOUT_OFFSET = 0.02
-#: The pour's flow controller estimates how far the pitcher has turned in its friction grip (deg,
-#: about the jaws' axis) from the weighed flow against the pour model's flow for the commanded tilt,
-#: over a window of FLOW_WINDOW_S, converging with time constant FLOW_ADAPT_S, and only while the plan
-#: has poured at least FLOW_ADAPT_MIN_ML_S for two windows; the estimate is bounded by
-#: FLOW_CORRECTION_MAX_DEG.
-FLOW_WINDOW_S = 0.4
-FLOW_ADAPT_S = 0.8
-FLOW_ADAPT_MIN_ML_S = 3.0
-#: ... and whose planned flow varied less than this over them (ml/s): the weighing's filter
-#: and the arm's lag make the quick onsets and stops (a heart's cut-through) look like model errors.
-FLOW_ADAPT_STEADY_ML_S = 2.0
-FLOW_CORRECTION_MAX_DEG = 10.0
-#: Time constant of the F/T low-pass filter used to weigh the pour (s).
-WEIGH_FILTER_S = 0.3
-#: Time constant (s) of each of the three low-pass stages the flow correction goes through.
-CORRECTION_FILTER_S = 0.1
 #: The pour's setpoint at which the wrist sensor is tared: at rest, before the lead-in ends.
 TARE_SAMPLE = int(round((LEAD_IN_S - 0.1) * 250))
 
@@ -191,13 +176,6 @@ class Grips:
         # swinging it over the cup, as a grip from above would.
         return cls(transform(DOWN @ rot_x(CUP_GRIP_LEAN), cup),
                    transform(BEHIND @ rot_x(PITCHER_GRIP_DIP), site_in_body(cell, "pitcher_handle")))
-
-
-def _turn_about(point: np.ndarray, angle_deg: float) -> np.ndarray:
-    """A turn (4, 4) of ``angle_deg`` about the y axis through ``point`` (in the same frame): the
-    pitcher's tilt axis at its grip."""
-    R = rot(np.array([0.0, 1.0, 0.0]), math.radians(angle_deg))
-    return transform(R, point - R @ point)
 
 
 def held_capsule(grip: np.ndarray, radius: float, height: float) -> Capsule:
@@ -820,9 +798,8 @@ class Brew:
         return out[0], out[1]
 
     def _planned_vertical_accelerations(self, plan: PourPlan) -> tuple[np.ndarray, np.ndarray]:
-        """Vertical accelerations (m/s^2, per plan sample) of the right gripper's TCP and of the held
-        pitcher's centre of mass (shell and milk, from the workcell's model of the vessel, placed by
-        the planned pitcher poses): what the wrist feels besides the weight."""
+        """The planned vertical accelerations of the right TCP and of the held pitcher's centre of mass
+        (shell and milk, from the workcell's model of the vessel)."""
         import mujoco
 
         m = self.cell.model
@@ -830,11 +807,7 @@ class Brew:
         lb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pitcher_liquid")
         shell, milk = float(m.body_mass[b]), float(m.body_mass[lb])
         com = (shell * m.body_ipos[b] + milk * (m.body_pos[lb] + m.body_ipos[lb])) / (shell + milk)
-        poses = np.array([plan.pitcher_pose(k) for k in range(len(plan.t))])
-        com_z = poses[:, 2, :3] @ com + poses[:, 2, 3]
-        tcp_z = (poses @ self.grips.pitcher)[:, 2, 3]
-        dt = 1.0 / PLAN_RATE
-        return tuple(np.gradient(np.gradient(z, dt), dt) for z in (tcp_z, com_z))  # type: ignore[return-value]
+        return planned_vertical_accelerations(plan, self.grips.pitcher, com, PLAN_RATE)
 
     def _run_pour(self, plan: PourPlan) -> None:
         from lattebot.latte.pitcher import stream_impact
@@ -845,29 +818,10 @@ class Brew:
         servo.reset_to_measured()
         arms = {s: yumi.arm(s) for s in ("left", "right")}
         psi_r = self.pour_psi_right
-        # The corrections (deg), each low-passed thrice so that the wrist's jerk stays small: the sag's
-        # (a turn about the grip) and the milk's (a tilt about the lip: less milk than planned needs
-        # more tilt for the same flow, and starts pouring later).
-        sag_s = np.zeros(3)
-        milk_s = np.zeros(3)
-        milk_corr = 0.0
-        beta = 1.0 / (CORRECTION_FILTER_S * 250.0)
         delta_prev = np.zeros(7)
         delta_v_prev = np.zeros(7)
         milk_true = cell.liquid_ml["pitcher"]  # the plant's truth from here on: the sim's liquid ledger
         cup_ml = cell.liquid_ml["cup"]
-        weigh0 = None
-        weighed = 0.0
-        alpha = 1.0 / (WEIGH_FILTER_S * 250.0)
-        filt = None
-        # The in-hand turn estimate (deg) and what the pour model says should have been weighed with it,
-        # filtered as the weighing is, so that the two are compared with the same lag.
-        sag = 0.0
-        predicted = predicted_filt = 0.0
-        window = int(round(FLOW_WINDOW_S * 250))
-        weighed_hist: list[float] = []
-        predicted_hist: list[float] = []
-        milk_est = plan.milk_start_ml
         pivot = self.grips.pitcher[:3, 3]  # the jaws hold the handle here (pitcher frame)
         rec: dict[str, list] = {k: [] for k in ("t", "x", "y", "height", "flow", "cup_tilt", "target", "weighed",
                                                 "tilt_cmd", "cup_in_hand", "pitcher_in_hand", "contact", "fz",
@@ -885,50 +839,15 @@ class Brew:
         frame = rot_z(plan.station.frame_yaw)
         plan_local = (plan.lip - np.asarray(plan.station.centre)) @ frame
         plan_height = plan.lip[:, 2] - (plan.station.centre[2] + plan.level - plan.level[0])
-        a_tcp, a_com = self._planned_vertical_accelerations(plan)
+        weigher = PourWeigher(*self._planned_vertical_accelerations(plan), SMART_GRIPPER_MASS, TARE_SAMPLE,
+                              MILK_DENSITY, GRAVITY, 250.0)
+        control = FlowController(plan, pitcher, TARE_SAMPLE, 250.0)
         # The wrist's vertical force (N, bias compensated), read right after each physics step: the
         # workcell's liquid update recomputes the state, and a sensor read after it is not a measurement.
         fz_raw = float(self.force_world("right")[2])
         for k in range(n):
-            # The poured volume from the right wrist: the vertical force divided by what gravity and
-            # the planned motion ask of the gripper and of the pitcher's centre of mass (a lift at
-            # 1 m/s^2 would read as 10 % more milk), low-passed, tared in the lead-in.
-            fz = (-fz_raw - SMART_GRIPPER_MASS * (GRAVITY + a_tcp[k])) / (GRAVITY + a_com[k])
-            filt = fz if filt is None else filt + alpha * (fz - filt)
-            if k == TARE_SAMPLE:
-                weigh0 = filt
-            if weigh0 is not None:
-                weighed = (weigh0 - filt) / (MILK_DENSITY * 1e-6)
-            # The estimate is learnt only while the plan pours (the flow says nothing about the tilt
-            # below the lip) and holds otherwise: comparing poured *rates* over the window, not totals,
-            # keeps it from over-correcting to win back milk poured before it had converged.
-            if weigh0 is not None:
-                predicted_filt = predicted if k == TARE_SAMPLE else predicted_filt + alpha * (predicted - predicted_filt)
-                weighed_hist.append(weighed)
-                predicted_hist.append(predicted_filt)
-                recent = plan.flow[max(k - 2 * window, 0):k + 1]
-                if (len(weighed_hist) > window and recent.min() > FLOW_ADAPT_MIN_ML_S
-                        and recent.max() - recent.min() < FLOW_ADAPT_STEADY_ML_S):
-                    rate_err = ((weighed_hist[-1] - weighed_hist[-1 - window])
-                                - (predicted_hist[-1] - predicted_hist[-1 - window])) / FLOW_WINDOW_S
-                    tilt_now = float(plan.pitcher_tilt[k])
-                    gain = max((pitcher.flow(tilt_now + 0.5, milk_est) - pitcher.flow(tilt_now - 0.5, milk_est)), 0.5)
-                    sag = float(np.clip(sag + dt * rate_err / (gain * FLOW_ADAPT_S),
-                                        -FLOW_CORRECTION_MAX_DEG, FLOW_CORRECTION_MAX_DEG))
-            if weigh0 is not None and k % 5 == 0:
-                milk_plan = plan.milk_start_ml - float(plan.poured[k])
-                reference = max(float(plan.flow[k]), 5.0)
-                try:
-                    milk_corr = pitcher.tilt_for_flow(reference, milk_est) - pitcher.tilt_for_flow(reference, milk_plan)
-                except LattebotError:  # nearly empty: the sag estimate still corrects, the milk's holds
-                    pass
-                milk_corr = float(np.clip(milk_corr, -FLOW_CORRECTION_MAX_DEG, FLOW_CORRECTION_MAX_DEG))
-            for filt_s, target in ((sag_s, -sag), (milk_s, milk_corr)):
-                filt_s[0] += beta * (target - filt_s[0])
-                filt_s[1] += beta * (filt_s[0] - filt_s[1])
-                filt_s[2] += beta * (filt_s[1] - filt_s[2])
-            # (Both are kept to the end: faded out, the sagging pitcher would pour again as it rocks back.)
-            applied_sag, applied_milk = float(sag_s[2]), float(milk_s[2])
+            weighed = weigher.update(k, fz_raw)
+            applied_sag, applied_milk = control.update(k, weighed, weigher.tared)
             applied = applied_sag + applied_milk
             max_corr = max(max_corr, abs(applied))
             tilt_cmd = max(0.0, plan.pitcher_tilt[k] + applied)
@@ -938,18 +857,13 @@ class Brew:
             qd_nom = np.concatenate([nominal_l.qd[k, :7], nominal_r.qd[k, 7:]])
             qdd_nom = np.concatenate([nominal_l.qdd[k, :7], nominal_r.qdd[k, 7:]])
             delta = np.zeros(7)
-            # What the pour model expects to flow at the commanded tilt turned by the estimated sag,
-            # with the milk the wrist weighs (the filter's lag, flow x time constant, added back).
-            flow_pred = pitcher.flow(tilt_cmd + sag, milk_est) if milk_est > 0 else 0.0
-            predicted += flow_pred * dt
-            if weigh0 is not None:
-                milk_est = plan.milk_start_ml - weighed - WEIGH_FILTER_S * flow_pred
+            control.predict(tilt_cmd, weighed, weigher.tared)
             if abs(applied) > 1e-6:
                 # The pitcher's pose tilted about the lip for the milk, then with the grip turned back
                 # by the sag about the jaws' axis (the pitcher's y through the grip), which corrects
                 # the lip's place as well as the tilt.
                 T_p = to_body(plan.pitcher_pose(k, float(plan.pitcher_tilt[k]) + applied_milk)
-                              @ _turn_about(pivot, applied_sag) @ self.grips.pitcher)
+                              @ turn_about(pivot, applied_sag) @ self.grips.pitcher)
                 try:
                     delta = arms["right"].ik_nearest(T_p, q_nom[7:], frame="tcp", psi=psi_r) - q_nom[7:]
                 except LattebotError as exc:
@@ -1004,12 +918,13 @@ class Brew:
                            ("target", plan.poured[k]), ("weighed", weighed), ("tilt_cmd", tilt_cmd),
                            ("cup_in_hand", in_hand[0]), ("pitcher_in_hand", in_hand[1]), ("contact", worst),
                            ("fz", fz_raw), ("plan_x", plan_local[k, 0]), ("plan_y", plan_local[k, 1]),
-                           ("plan_height", plan_height[k]), ("sag", sag), ("milk_corr", milk_corr)):
+                           ("plan_height", plan_height[k]), ("sag", control.sag),
+                           ("milk_corr", control.milk_corr)):
                 rec[key].append(v)
         self._come_to_rest(servo, q_cmd, qd_cmd, qdd_cmd)
         poured = float(np.sum(rec["flow"]) * dt)
         self.executed_pour = {k: np.asarray(v) for k, v in rec.items()}
-        self.executed_pour.update(poured_ml=poured, spilled_ml=spilled, weighed_ml=weighed, max_correction_deg=max_corr,
+        self.executed_pour.update(poured_ml=poured, spilled_ml=spilled, weighed_ml=weigher.weighed, max_correction_deg=max_corr,
                                   planned_ml=float(plan.poured[-1]), cup_ml=cup_ml)
         self.report.poured_ml = round(poured, 2)
         self.report.spilled_ml = round(spilled, 2)
