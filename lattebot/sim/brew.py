@@ -92,6 +92,8 @@ PLANNING_LIMITS = dataclasses.replace(default_limits(), velocity=default_limits(
 #: (m/s) of that last, guarded descent.
 SET_DOWN_FORCE = 2.0
 SET_DOWN_SPEED = 0.015
+#: Height (m) above its place at which a vessel's guarded descent starts.
+SET_DOWN_FROM = 0.02
 
 
 #: Smoothings (s) of the spout's sideways path the pour is planned with, the sharpest first (see
@@ -975,9 +977,11 @@ class Brew:
 
     def _set_down(self, side: str, T_grasp: np.ndarray, what: str) -> None:
         """Lower a held vessel onto the table under a force guard: the descent stops when the wrist
-        feels the table (a vessel that sagged in the grip touches down early), then release, retreat."""
+        feels the table (a vessel that slid in the grip touches down early), then release, retreat."""
         self.cm.hold(side, None)  # near the table the meshes check the vessel, not its capsule
-        above = _shift(T_grasp, np.array([0.0, 0.0, 0.035]))  # a vessel that sagged in the grip hangs up to ~2 cm low
+        # The guarded descent starts this high: a vessel that slid in the grip hangs a few mm low
+        # (measured: <= 2 mm with the no-slip contacts; 2 cm when the grips crept).
+        above = _shift(T_grasp, np.array([0.0, 0.0, SET_DOWN_FROM]))
         self.line(side, above, f"lowering the {what}")
         servo = Servo(self.cell)
         forces: list = []
