@@ -155,6 +155,11 @@ def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point_and_notch(def
     # (the weighed flow control and the no-creep grips keep the executed cut on its plan).
     assert shape.notch_depth > 0.004
     assert shape.symmetry > 0.85
+    # in the middle of the cup: the pitcher's path followed the cup where the camera saw it in the hand
+    blob = analysis.main_blob(white)
+    x = (np.arange(white.shape[1]) + 0.5 - white.shape[1] / 2) * meta["pixel_size_mm"] / 1000
+    assert abs(float((blob.sum(axis=0) * x).sum() / blob.sum())) < 0.0025
+    assert any(e["kind"] == "correction" and "in the hand" in e["detail"] for e in rep["events"])
     assert meta["white_fraction"] > 0.15
 
 

@@ -67,3 +67,36 @@ def test_still_and_video_are_written(cell, tmp_path):
     with iio2.get_reader(str(tmp_path / "run.mp4")) as rd:
         first = rd.get_data(0)
     assert first.shape == (480, 640, 3)
+
+
+def _hold_cup_at(cell, T):
+    import mujoco
+
+    adr = cell.model.jnt_qposadr[cell.model.joint("cup_free").id]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, T[:3, :3].flatten())
+    cell.data.qpos[adr:adr + 3] = T[:3, 3]
+    cell.data.qpos[adr + 3:adr + 7] = quat
+    mujoco.mj_forward(cell.model, cell.data)
+
+
+@pytest.mark.parametrize("offset", [(0.0, 0.0), (-0.006, 0.0), (0.003, -0.004)])
+def test_a_held_tilted_cup_is_found_where_it_sits_against_its_expected_pose(cell, offset):
+    from lattebot.robot.geometry import rot, transform
+
+    cell.reset()
+    # held out for a pour: 15 cm above the table, tilted 12 deg, handle towards the robot
+    expected = transform(rot(np.array([1.0, 0.0, 0.0]), np.deg2rad(12.0)) @ rot(np.array([0.0, 0.0, 1.0]), np.pi),
+                         np.array([0.40, 0.05, 0.09]))
+    _hold_cup_at(cell, expected @ transform(np.eye(3), np.array([offset[0], offset[1], 0.0])))
+    det = perception.locate_held_cup(cell, expected)
+    assert np.hypot(*(det.offset - np.array(offset))) < 0.0015
+    cell.reset()
+
+
+def test_a_held_cup_out_of_view_is_an_error(cell):
+    from lattebot.robot.geometry import transform
+
+    cell.reset()
+    with pytest.raises(perception.NotFoundError):
+        perception.locate_held_cup(cell, transform(np.eye(3), np.array([0.40, -0.30, 0.20])))

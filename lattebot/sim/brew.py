@@ -34,7 +34,8 @@ from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_MASS
 from lattebot.robot.geometry import transform
 from lattebot.sim import grasp, perception
-from lattebot.sim.flow_control import FlowController, PourWeigher, planned_vertical_accelerations, turn_about
+from lattebot.sim.flow_control import (FlowController, PourWeigher, ThreeStageLowPass, planned_vertical_accelerations,
+                                       turn_about)
 from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
 from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
 from lattebot.task import recipe
@@ -94,6 +95,9 @@ SET_DOWN_FORCE = 2.0
 SET_DOWN_SPEED = 0.015
 #: Height (m) above its place at which a vessel's guarded descent starts.
 SET_DOWN_FROM = 0.02
+
+#: A held cup found this far (m) from where its grip should hold it moves the pitcher's path along.
+HELD_CUP_SHIFT_MIN = 0.001
 
 
 #: Smoothings (s) of the spout's sideways path the pour is planned with, the sharpest first (see
@@ -663,6 +667,7 @@ class Brew:
         q = self.q()
         q[:7] = q_start[:7]
         self.joint_move(q, "holding the cup out for the pour")
+        self.pour_cup_shift = self._cup_in_hand_shift()
         self.cm.hold("left", None)  # from here the pour model keeps the pitcher clear of the cup
         self.joint_move(q_start, "bringing the pitcher to the cup")
         self._run_pour(plan)
@@ -811,6 +816,25 @@ class Brew:
         com = (shell * m.body_ipos[b] + milk * (m.body_pos[lb] + m.body_ipos[lb])) / (shell + milk)
         return planned_vertical_accelerations(plan, self.grips.pitcher, com, PLAN_RATE)
 
+    def _cup_in_hand_shift(self) -> np.ndarray:
+        """Where the held cup is against where its grip should hold it (m, table frame), as the
+        overhead camera sees its rim: the cup slides in the fingers when the wrist turns it, and the
+        pitcher's path follows it. Zero (with a warning) when the rim is not in view."""
+        T_tcp = grasp.tcp_pose(self.cell, "left")
+        T_tcp[2, 3] += BODY_Z
+        expected = T_tcp @ np.linalg.inv(self.grips.cup)
+        try:
+            det = perception.locate_held_cup(self.cell, expected)
+        except perception.NotFoundError as exc:
+            self.event("warning", f"the camera cannot check the cup in the hand ({exc}); pouring on the plan")
+            return np.zeros(3)
+        shift = expected[:3, :3] @ np.array([det.offset[0], det.offset[1], 0.0])
+        if np.linalg.norm(shift) > HELD_CUP_SHIFT_MIN:
+            self.event("correction", f"the cup sits {np.linalg.norm(shift) * 1e3:.1f} mm off in the hand "
+                                         "(camera); the pitcher's path follows it")
+            return shift
+        return np.zeros(3)
+
     def _run_pour(self, plan: PourPlan) -> None:
         from lattebot.latte.pitcher import stream_impact
 
@@ -844,6 +868,8 @@ class Brew:
         weigher = PourWeigher(*self._planned_vertical_accelerations(plan), SMART_GRIPPER_MASS, TARE_SAMPLE,
                               MILK_DENSITY, GRAVITY, 250.0)
         control = FlowController(plan, pitcher, TARE_SAMPLE, 250.0)
+        cup_shift = getattr(self, "pour_cup_shift", np.zeros(3))
+        shift_filter = ThreeStageLowPass(250.0, (3,))
         # The wrist's vertical force (N, bias compensated), read right after each physics step: the
         # workcell's liquid update recomputes the state, and a sensor read after it is not a measurement.
         fz_raw = float(self.force_world("right")[2])
@@ -853,6 +879,7 @@ class Brew:
             applied = applied_sag + applied_milk
             max_corr = max(max_corr, abs(applied))
             tilt_cmd = max(0.0, plan.pitcher_tilt[k] + applied)
+            shift = shift_filter.update(cup_shift)  # the pitcher's path follows the cup in the hand
             # The nominal pour (planned offline, inside the limits) plus the flow correction: the right
             # arm's joints for the corrected pitcher pose, nearest the nominal ones.
             q_nom = np.concatenate([nominal_l.q[k, :7], nominal_r.q[k, 7:]])
@@ -860,12 +887,13 @@ class Brew:
             qdd_nom = np.concatenate([nominal_l.qdd[k, :7], nominal_r.qdd[k, 7:]])
             delta = np.zeros(7)
             control.predict(tilt_cmd, weighed, weigher.tared)
-            if abs(applied) > 1e-6:
+            if abs(applied) > 1e-6 or shift.any():
                 # The pitcher's pose tilted about the lip for the milk, then with the grip turned back
                 # by the sag about the jaws' axis (the pitcher's y through the grip), which corrects
                 # the lip's place as well as the tilt.
-                T_p = to_body(plan.pitcher_pose(k, float(plan.pitcher_tilt[k]) + applied_milk)
-                              @ turn_about(pivot, applied_sag) @ self.grips.pitcher)
+                pose = plan.pitcher_pose(k, float(plan.pitcher_tilt[k]) + applied_milk)
+                pose[:3, 3] += shift
+                T_p = to_body(pose @ turn_about(pivot, applied_sag) @ self.grips.pitcher)
                 try:
                     delta = arms["right"].ik_nearest(T_p, q_nom[7:], frame="tcp", psi=psi_r) - q_nom[7:]
                 except LattebotError as exc:

@@ -64,6 +64,22 @@ def planned_vertical_accelerations(plan: PourPlan, grip: np.ndarray, com: np.nda
     return tuple(np.gradient(np.gradient(z, dt), dt) for z in (tcp_z, com_z))  # type: ignore[return-value]
 
 
+class ThreeStageLowPass:
+    """Three first-order low-pass stages in series (time constant CORRECTION_FILTER_S each): a
+    correction that enters a joint command through it has continuous velocity and acceleration."""
+
+    def __init__(self, rate: float, shape: tuple[int, ...] = ()) -> None:
+        self.beta = 1.0 / (CORRECTION_FILTER_S * rate)
+        self.stages = np.zeros((3,) + shape)
+
+    def update(self, target: float | np.ndarray) -> np.ndarray:
+        s, b = self.stages, self.beta
+        s[0] += b * (target - s[0])
+        s[1] += b * (s[0] - s[1])
+        s[2] += b * (s[1] - s[2])
+        return s[2].copy()
+
+
 class PourWeigher:
     """Poured volume (ml) from the wrist's vertical force, one sample at a time.
 
@@ -106,7 +122,6 @@ class FlowController:
         self.plan, self.pitcher, self.tare_sample = plan, pitcher, tare_sample
         self.dt = 1.0 / rate
         self.alpha = 1.0 / (WEIGH_FILTER_S * rate)
-        self.beta = 1.0 / (CORRECTION_FILTER_S * rate)
         self.window = int(round(FLOW_WINDOW_S * rate))
         #: The estimated in-hand turn (deg, more tilt than commanded is positive) and the milk's tilt
         #: correction (deg about the lip), before their low-pass filters.
@@ -119,8 +134,8 @@ class FlowController:
         self._predicted_filt = 0.0
         self._weighed_hist: list[float] = []
         self._predicted_hist: list[float] = []
-        self._sag_s = np.zeros(3)
-        self._milk_s = np.zeros(3)
+        self._sag_s = ThreeStageLowPass(rate)
+        self._milk_s = ThreeStageLowPass(rate)
 
     def update(self, k: int, weighed: float, tared: bool) -> tuple[float, float]:
         """Learn from sample ``k``'s weighed volume (ml); returns the filtered corrections (deg):
@@ -153,12 +168,8 @@ class FlowController:
             except LattebotError:  # nearly empty: the sag estimate still corrects, the milk's holds
                 pass
             self.milk_corr = float(np.clip(self.milk_corr, -FLOW_CORRECTION_MAX_DEG, FLOW_CORRECTION_MAX_DEG))
-        for filt_s, target in ((self._sag_s, -self.sag), (self._milk_s, self.milk_corr)):
-            filt_s[0] += self.beta * (target - filt_s[0])
-            filt_s[1] += self.beta * (filt_s[0] - filt_s[1])
-            filt_s[2] += self.beta * (filt_s[1] - filt_s[2])
         # Both are kept to the end: faded out, a sagging pitcher would pour again as it rocks back.
-        return float(self._sag_s[2]), float(self._milk_s[2])
+        return float(self._sag_s.update(-self.sag)), float(self._milk_s.update(self.milk_corr))
 
     def predict(self, tilt_cmd: float, weighed: float, tared: bool) -> None:
         """What the pour model expects to flow at the commanded tilt (deg, as if the grip were rigid)

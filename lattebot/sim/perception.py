@@ -7,6 +7,10 @@ centre) into the table frame. Cup pixels are the bright, unsaturated (porcelain 
 height above the table lies within the rim band; the largest connected blob is the cup rim, and an
 algebraic (Kasa) circle fit with outlier trimming gives its centre. The cup stands on the table,
 so its position is that centre at z = 0 (table frame, metres).
+
+A cup held in a gripper (:func:`locate_held_cup`) is found the same way in the frame where the cup
+should be: the rim's pixels are those near the expected rim plane, and the circle's centre is how
+far the cup sits from where the grip should hold it (the fingers hold by friction; it slides).
 """
 
 from __future__ import annotations
@@ -89,12 +93,60 @@ def locate_cup(rgb: np.ndarray, depth: np.ndarray, fovy_deg: float, cam_pos: np.
     if best is None or best[0] > 0.01:
         raise NotFoundError("no cup-sized ring in the overhead image")
     _, xy, c, r, res = best
+    c, r, res, xy = _trimmed_circle(xy)
+    return CupDetection(np.array([c[0], c[1], 0.0]), r, int(len(xy)), res)
+
+
+def _trimmed_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
+    c, r, res = fit_circle(xy)
     for _ in range(2):  # trim outliers (handle corners, shading at the wall)
         d = np.abs(np.linalg.norm(xy - c, axis=1) - r)
-        keep = d < max(3 * res, 1e-3)
-        xy = xy[keep]
+        xy = xy[d < max(3 * res, 1e-3)]
         c, r, res = fit_circle(xy)
-    return CupDetection(np.array([c[0], c[1], 0.0]), r, int(len(xy)), res)
+    return c, r, res, xy
+
+
+@dataclass(frozen=True)
+class HeldCupDetection:
+    """Where a held cup's rim centre is in the frame the cup should be in (m, its x and y; the cup
+    body frame of the expected pose), the fitted rim radius (m), rim pixels used, RMS residual (m)."""
+
+    offset: np.ndarray
+    radius: float
+    pixels: int
+    residual: float
+
+
+def locate_held_cup(cell: Workcell, expected: np.ndarray, camera: Camera | None = None) -> HeldCupDetection:
+    """Find the held cup's rim in the overhead RGB-D image of ``cell`` near where the cup body should
+    be (``expected``: its pose (4, 4), table frame, z up its axis): the rim's offset in that frame.
+    Raises :class:`NotFoundError` when too little of the rim is in view."""
+    import mujoco
+
+    own = camera is None
+    cam = camera or Camera(cell, "overhead", cell.config.camera_width, cell.config.camera_height)
+    try:
+        rgb, depth = cam.rgb(), cam.depth()
+    finally:
+        if own:
+            cam.close()
+    cid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
+    pts = back_project(depth, float(cell.model.cam_fovy[cid]), cell.data.cam_xpos[cid].copy(),
+                       cell.data.cam_xmat[cid].reshape(3, 3).copy()).reshape(-1, 3)
+    pts[:, 2] -= TABLE_TOP_Z
+    img = rgb.astype(float).reshape(-1, 3) / 255.0
+    porcelain = (img.min(axis=-1) > 0.55) & ((img.max(axis=-1) - img.min(axis=-1)) < 0.12)
+    g = cell.config.cup_geometry
+    local = (pts - expected[:3, 3]) @ expected[:3, :3]
+    r = np.hypot(local[:, 0], local[:, 1])
+    rim = (porcelain & (np.abs(local[:, 2] - g.height) < 0.004)
+           & (r > g.inner_rim_radius - 0.01) & (r < g.rim_outer_radius + 0.01))
+    if rim.sum() < 100:
+        raise NotFoundError(f"only {int(rim.sum())} rim pixels of the held cup in the overhead image")
+    c, radius, res, xy = _trimmed_circle(local[rim, :2])
+    if abs(radius - g.rim_outer_radius + 0.0015) > 0.005:
+        raise NotFoundError(f"the held cup's rim fits a {radius * 1e3:.1f} mm circle, not the cup's")
+    return HeldCupDetection(c, radius, int(len(xy)), res)
 
 
 def locate_cup_in_cell(cell: Workcell, camera: Camera | None = None) -> CupDetection:
