@@ -8,8 +8,9 @@ spout while the right arm picks up the milk pitcher and weighs it, pour the patt
 pitcher back and go home.
 
 Every motion is planned by :mod:`lattebot.motion` from the *measured* state and executed by
-:func:`lattebot.sim.run.execute`; the pour is planned offline for both arms and executed with a small
-online correction of the pitcher tilt (the flow loop). Everything the servos are told, and
+:func:`lattebot.sim.run.execute`; the pour is planned offline for both arms and executed with small
+online corrections of the pitcher's pose (:mod:`lattebot.sim.flow_control`: its turn in the grip and
+the milk actually left, from the weighed flow; and the cup's place in the hand, from the camera). Everything the servos are told, and
 everything the sensors say, is logged at 250 Hz for the whole job (:class:`JobLog`).
 
 Frames: table frame (m) for the workcell, ``yumi_body`` = table + 0.1 m in z for the kinematics.
