@@ -37,10 +37,11 @@ from lattebot.robot.geometry import transform
 from lattebot.sim import grasp, perception
 from lattebot.sim.flow_control import (FlowController, PourWeigher, ThreeStageLowPass, planned_vertical_accelerations,
                                        turn_about)
+from lattebot.sim.milk_transfer import MilkTransfer
 from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
 from lattebot.sim.scene import COFFEE_DENSITY, FTConfig, GRAVITY, MILK_DENSITY, SceneConfig, Workcell
 from lattebot.task import recipe
-from lattebot.task.pour_plan import (LEAD_IN_S, PLAN_RATE, PourPlan, PourStation, lip_local, plan_pour, rot_x, rot_z,
+from lattebot.task.pour_plan import (LEAD_IN_S, PLAN_RATE, PourPlan, PourStation, plan_pour, rot_x, rot_z,
                                      spout_direction)
 from lattebot.task.recipe import BrewReport, Event, StepRecord
 from lattebot.task.scenario import Placement, Scenario
@@ -837,9 +838,7 @@ class Brew:
         return np.zeros(3)
 
     def _run_pour(self, plan: PourPlan) -> None:
-        from lattebot.latte.pitcher import stream_impact
-
-        cell, pitcher, cup = self.cell, plan.pitcher, plan.cup
+        cell, pitcher = self.cell, plan.pitcher
         nominal_l, nominal_r = self.pour_nominal
         servo = Servo(cell)
         servo.reset_to_measured()
@@ -847,21 +846,14 @@ class Brew:
         psi_r = self.pour_psi_right
         delta_prev = np.zeros(7)
         delta_v_prev = np.zeros(7)
-        milk_true = cell.liquid_ml["pitcher"]  # the plant's truth from here on: the sim's liquid ledger
-        cup_ml = cell.liquid_ml["cup"]
+        plant = MilkTransfer(cell, plan, (self.grips.cup, self.grips.pitcher), 250.0)
         pivot = self.grips.pitcher[:3, 3]  # the jaws hold the handle here (pitcher frame)
         rec: dict[str, list] = {k: [] for k in ("t", "x", "y", "height", "flow", "cup_tilt", "target", "weighed",
                                                 "tilt_cmd", "cup_in_hand", "pitcher_in_hand", "contact", "fz",
                                                 "plan_x", "plan_y", "plan_height", "sag", "milk_corr")}
 
         n = len(plan.t)
-        spilled, max_corr = 0.0, 0.0
-        import mujoco
-
-        bid = {v: mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_BODY, v) for v in ("cup", "pitcher")}
-        tcp_site = {s: mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_SITE, f"tcp_{s[0]}") for s in ("left", "right")}
-        lip_p = lip_local(pitcher)
-        level0 = float(plan.level[0])
+        max_corr = 0.0
         dt = 1.0 / 250.0
         frame = rot_z(plan.station.frame_yaw)
         plan_local = (plan.lip - np.asarray(plan.station.centre)) @ frame
@@ -915,39 +907,11 @@ class Brew:
                                  f"at t = {k * dt:.2f} s")
             fz_raw = float(self.force_world("right")[2])
             # the plant: milk leaves the real (simulated) pitcher by the pour model, at its real tilt
-            Rp = cell.data.xmat[bid["pitcher"]].reshape(3, 3)
-            tilt_true = math.degrees(math.acos(float(np.clip(Rp[2, 2], -1, 1))))
-            flow = pitcher.flow(tilt_true, milk_true) if milk_true > 0 else 0.0
-            vol = min(flow * dt, milk_true)
-            lip_w = cell.data.xpos[bid["pitcher"]] + Rp @ lip_p
-            Rc = cell.data.xmat[bid["cup"]].reshape(3, 3)
-            origin = cell.data.xpos[bid["cup"]] + Rc @ np.array([0.0, 0.0, level0])
-            level = float(cup.level_at(cup_ml))
-            surface_z = origin[2] + level - level0
-            local = frame.T @ (lip_w - origin)
-            x, y, h = float(local[0]), float(local[1]), float(lip_w[2] - surface_z)
-            cup_tilt = math.degrees(math.acos(float(np.clip(Rc[2, 2], -1, 1))))
-            # How far each vessel has turned in its gripper (deg): the grips are friction grips.
-            in_hand = []
-            for side, grip, R_v in (("left", self.grips.cup, Rc), ("right", self.grips.pitcher, Rp)):
-                R_tcp = cell.data.site_xmat[tcp_site[side]].reshape(3, 3)
-                R_rel = (R_tcp @ grip[:3, :3].T).T @ R_v
-                in_hand.append(math.degrees(math.acos(float(np.clip((np.trace(R_rel) - 1) / 2, -1, 1)))))
-            if vol > 0:
-                imp = stream_impact(np.array([x]), np.array([y]), np.array([max(h, 0.0)]), np.array([flow]),
-                                    np.zeros(1), np.zeros(1), np.array([pitcher.exit_speed(flow)]))
-                r = float(cup.radius_at(level))
-                if imp.x[0] ** 2 + (imp.y[0] * math.cos(math.radians(cup_tilt))) ** 2 <= r * r:
-                    cup_ml += vol
-                else:
-                    spilled += vol
-                milk_true -= vol
-            if k % 5 == 0 or k == n - 1:
-                cell.set_liquid("pitcher", max(milk_true, 0.0), MILK_DENSITY)
-                cell.set_liquid("cup", min(cup_ml, cup.brim_ml), COFFEE_DENSITY)
-            for key, v in (("t", k * dt), ("x", x), ("y", y), ("height", h), ("flow", flow), ("cup_tilt", cup_tilt),
-                           ("target", plan.poured[k]), ("weighed", weighed), ("tilt_cmd", tilt_cmd),
-                           ("cup_in_hand", in_hand[0]), ("pitcher_in_hand", in_hand[1]), ("contact", worst),
+            ps = plant.step(k, last=k == n - 1)
+            for key, v in (("t", k * dt), ("x", ps.x), ("y", ps.y), ("height", ps.height), ("flow", ps.flow),
+                           ("cup_tilt", ps.cup_tilt), ("target", plan.poured[k]), ("weighed", weighed),
+                           ("tilt_cmd", tilt_cmd), ("cup_in_hand", ps.cup_in_hand),
+                           ("pitcher_in_hand", ps.pitcher_in_hand), ("contact", worst),
                            ("fz", fz_raw), ("plan_x", plan_local[k, 0]), ("plan_y", plan_local[k, 1]),
                            ("plan_height", plan_height[k]), ("sag", control.sag),
                            ("milk_corr", control.milk_corr)):
@@ -955,10 +919,10 @@ class Brew:
         self._come_to_rest(servo, q_cmd, qd_cmd, qdd_cmd)
         poured = float(np.sum(rec["flow"]) * dt)
         self.executed_pour = {k: np.asarray(v) for k, v in rec.items()}
-        self.executed_pour.update(poured_ml=poured, spilled_ml=spilled, weighed_ml=weigher.weighed, max_correction_deg=max_corr,
-                                  planned_ml=float(plan.poured[-1]), cup_ml=cup_ml)
+        self.executed_pour.update(poured_ml=poured, spilled_ml=plant.spilled_ml, weighed_ml=weigher.weighed,
+                                  max_correction_deg=max_corr, planned_ml=float(plan.poured[-1]), cup_ml=plant.cup_ml)
         self.report.poured_ml = round(poured, 2)
-        self.report.spilled_ml = round(spilled, 2)
+        self.report.spilled_ml = round(plant.spilled_ml, 2)
 
     # .. serve, return, home
     def serve(self) -> str:

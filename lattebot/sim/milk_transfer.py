@@ -1,0 +1,99 @@
+"""The milk that moves from the held pitcher into the held cup during a pour: the plant of the pour.
+
+MuJoCo does not simulate liquids; the workcell's vessels carry their contents as mass
+(:meth:`Workcell.set_liquid`). During a pour, milk leaves the *simulated* pitcher by the pour model
+(:class:`lattebot.latte.pitcher.Pitcher`) at the pitcher's real (simulated) tilt, its stream lands
+where the stream model says, in the cup's surface or outside it (spilled), and the two vessels'
+masses follow every few samples. What the robot's sensors read comes from these masses; what the
+latte-art simulation sees is the lip's real place over the cup's real surface (:class:`PourSample`).
+
+Positions in metres (the pour frame: the cup's surface centre, turned by the station's ``frame_yaw``),
+angles in degrees, volumes in ml, flows in ml/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lattebot.latte.pitcher import stream_impact
+from lattebot.sim.scene import COFFEE_DENSITY, MILK_DENSITY, Workcell
+from lattebot.task.pour_plan import PourPlan, lip_local, rot_z
+
+#: The vessels' masses are updated every this many samples (a mass update recomputes the model).
+MASS_UPDATE_EVERY = 5
+
+
+@dataclass(frozen=True)
+class PourSample:
+    """One sample of the executed pour: the lip in the cup's pour frame (``x``, ``y``) and its
+    ``height`` above the milk surface (m); the ``flow`` leaving the pitcher (ml/s); the cup's tilt
+    and how far each vessel has turned in its gripper (deg)."""
+
+    x: float
+    y: float
+    height: float
+    flow: float
+    cup_tilt: float
+    cup_in_hand: float
+    pitcher_in_hand: float
+
+
+class MilkTransfer:
+    """The pour's liquid ledger in the workcell: :meth:`step` after each physics step.
+
+    ``grips``: (cup, pitcher) TCP poses in the vessels' body frames (4, 4), to measure how far the
+    vessels turned in the fingers."""
+
+    def __init__(self, cell: Workcell, plan: PourPlan, grips: tuple[np.ndarray, np.ndarray], rate: float) -> None:
+        import mujoco
+
+        self.cell, self.plan = cell, plan
+        self.grips = grips
+        self.dt = 1.0 / rate
+        self.milk_ml = cell.liquid_ml["pitcher"]  # the plant's truth from here on
+        self.cup_ml = cell.liquid_ml["cup"]
+        self.spilled_ml = 0.0
+        m = cell.model
+        self._bid = {v: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, v) for v in ("cup", "pitcher")}
+        self._tcp = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"tcp_{s}") for s in ("l", "r")]
+        self._lip = lip_local(plan.pitcher)
+        self._level0 = float(plan.level[0])
+        self._frame = rot_z(plan.station.frame_yaw)
+
+    def step(self, k: int, last: bool = False) -> PourSample:
+        """Move sample ``k``'s milk (``last``: the pour's final sample, when the masses are updated)."""
+        cell, d, pitcher, cup = self.cell, self.cell.data, self.plan.pitcher, self.plan.cup
+        Rp = d.xmat[self._bid["pitcher"]].reshape(3, 3)
+        tilt_true = math.degrees(math.acos(float(np.clip(Rp[2, 2], -1, 1))))
+        flow = pitcher.flow(tilt_true, self.milk_ml) if self.milk_ml > 0 else 0.0
+        vol = min(flow * self.dt, self.milk_ml)
+        lip_w = d.xpos[self._bid["pitcher"]] + Rp @ self._lip
+        Rc = d.xmat[self._bid["cup"]].reshape(3, 3)
+        origin = d.xpos[self._bid["cup"]] + Rc @ np.array([0.0, 0.0, self._level0])
+        level = float(cup.level_at(self.cup_ml))
+        surface_z = origin[2] + level - self._level0
+        local = self._frame.T @ (lip_w - origin)
+        x, y, h = float(local[0]), float(local[1]), float(lip_w[2] - surface_z)
+        cup_tilt = math.degrees(math.acos(float(np.clip(Rc[2, 2], -1, 1))))
+        # How far each vessel has turned in its gripper (deg): the grips are friction grips.
+        in_hand = []
+        for site, grip, R_v in ((self._tcp[0], self.grips[0], Rc), (self._tcp[1], self.grips[1], Rp)):
+            R_tcp = d.site_xmat[site].reshape(3, 3)
+            R_rel = (R_tcp @ grip[:3, :3].T).T @ R_v
+            in_hand.append(math.degrees(math.acos(float(np.clip((np.trace(R_rel) - 1) / 2, -1, 1)))))
+        if vol > 0:
+            imp = stream_impact(np.array([x]), np.array([y]), np.array([max(h, 0.0)]), np.array([flow]),
+                                np.zeros(1), np.zeros(1), np.array([pitcher.exit_speed(flow)]))
+            r = float(cup.radius_at(level))
+            if imp.x[0] ** 2 + (imp.y[0] * math.cos(math.radians(cup_tilt))) ** 2 <= r * r:
+                self.cup_ml += vol
+            else:
+                self.spilled_ml += vol
+            self.milk_ml -= vol
+        if k % MASS_UPDATE_EVERY == 0 or last:
+            cell.set_liquid("pitcher", max(self.milk_ml, 0.0), MILK_DENSITY)
+            cell.set_liquid("cup", min(self.cup_ml, cup.brim_ml), COFFEE_DENSITY)
+        return PourSample(x, y, h, flow, cup_tilt, in_hand[0], in_hand[1])
