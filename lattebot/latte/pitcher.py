@@ -33,6 +33,18 @@ G = 9.81  #: gravity (m/s^2)
 ML = 1e-6  #: one millilitre in m^3
 
 
+def _interp_rows(x: float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``np.interp(x, xp, row)`` for every row of ``fp`` (2-D) at once, with NumPy's own arithmetic
+    (same results to the last bit): ``xp`` increasing and ``xp[0] <= x <= xp[-1]``."""
+    j = int(np.searchsorted(xp, x, side="right")) - 1
+    if j >= xp.size - 1:
+        return fp[:, -1].copy()
+    if xp[j] == x:
+        return fp[:, j].copy()
+    slope = (fp[:, j + 1] - fp[:, j]) / (xp[j + 1] - xp[j])
+    return slope * (x - xp[j]) + fp[:, j]
+
+
 # --------------------------------------------------------------------------- pitcher
 @dataclass(frozen=True)
 class Pitcher:
@@ -131,7 +143,7 @@ class Pitcher:
         tb = self._table
         need = self.head_for_flow(flow_ml_s) if flow_ml_s > 0 else 0.0
         v = float(np.clip(milk_ml * ML, 0.0, tb["vols"][-1]))
-        heads = np.array([np.interp(v, tb["vols"], row) for row in tb["head"]])
+        heads = _interp_rows(v, tb["vols"], tb["head"])
         heads = np.maximum.accumulate(heads)
         if need > heads[-1] + 1e-12:
             raise InputError(

@@ -5,13 +5,11 @@ All functions broadcast over leading batch dimensions. Angles in radians.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lattebot.errors import InputError, NotRigidError
-
-
-_EYE3 = np.eye(3)
-_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def hat(k: np.ndarray) -> np.ndarray:
@@ -128,19 +126,29 @@ def check_rigid(T: np.ndarray, tol: float = 1e-6) -> np.ndarray:
         raise InputError(f"pose must be a 4x4 numeric matrix: {exc}") from exc
     if T.shape != (4, 4):
         raise InputError(f"pose must have shape (4, 4), got {T.shape}")
-    if not np.isfinite(T).all():
+    # Plain floats: this runs for every IK call along dense paths, where NumPy's per-call overhead
+    # on a 4x4 dominated.
+    rows = T.tolist()
+    if not math.isfinite(sum(rows[0]) + sum(rows[1]) + sum(rows[2]) + sum(rows[3])) and not all(
+            math.isfinite(x) for row in rows for x in row):
         raise NotRigidError("pose contains NaN or infinity")
-    R = T[:3, :3]
-    with np.errstate(over="ignore", invalid="ignore"):  # absurd magnitudes fail the test below anyway
-        ortho_err = float(np.abs(R.T @ R - _EYE3).max())
-    with np.errstate(over="ignore", invalid="ignore"):
-        det = R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0]) \
-            + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    (a, b, c, _), (d, e, f, _), (g, h, i, _), last = rows
+    biggest = max(abs(a), abs(b), abs(c), abs(d), abs(e), abs(f), abs(g), abs(h), abs(i))
+    if biggest > 2.0:  # not a rotation; and the products below could overflow
+        ortho_err, det = biggest, 0.0
+    else:
+        cols = ((a, d, g), (b, e, h), (c, f, i))
+        ortho_err = 0.0
+        for p in range(3):
+            for q in range(p, 3):
+                dot = cols[p][0] * cols[q][0] + cols[p][1] * cols[q][1] + cols[p][2] * cols[q][2]
+                ortho_err = max(ortho_err, abs(dot - (1.0 if p == q else 0.0)))
+        det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
     if not ortho_err <= tol or not det > 0:
         raise NotRigidError(
             f"pose rotation is not orthonormal with det +1 (error {ortho_err:.2e}); "
             "pass a proper rotation, e.g. from a unit quaternion"
         )
-    if np.abs(T[3] - _LAST_ROW).max() > tol:
-        raise NotRigidError(f"pose last row must be [0, 0, 0, 1], got {T[3].tolist()}")
+    if max(abs(last[0]), abs(last[1]), abs(last[2]), abs(last[3] - 1.0)) > tol:
+        raise NotRigidError(f"pose last row must be [0, 0, 0, 1], got {last}")
     return T

@@ -104,8 +104,10 @@ HELD_CUP_SHIFT_MIN = 0.001
 
 #: Smoothings (s) of the spout's sideways path the pour is planned with, the sharpest first (see
 #: Brew.pour); height and tilt are always smoothed by 0.1 s. With the robot's barista parameters
-#: (pour_plan.robot_program) the rosetta's wiggle is followed at 0.07 s; the heart needs 0.1 s.
+#: (pour_plan.robot_program) the rosetta's wiggle is followed at 0.07 s; the heart needs 0.1 s (its
+#: lift and cut failed at 0.07 s on every layout tried), so it is planned at 0.1 s straight away.
 POUR_SMOOTHING_S = (0.07, 0.1)
+POUR_SMOOTHING_BY_PATTERN_S = {"heart": (0.1,)}
 
 
 class StepFailed(LattebotError):
@@ -655,7 +657,7 @@ class Brew:
         # As sharp as the arms can follow: the pour's smoothing rounds a rosetta's 3 Hz wiggle and a
         # heart's flow edges away, so the least smoothing that both arms follow on time is used.
         failures = []
-        for sigma in POUR_SMOOTHING_S:
+        for sigma in POUR_SMOOTHING_BY_PATTERN_S.get(self.scenario.pattern, POUR_SMOOTHING_S):
             station = dataclasses.replace(POUR_STATION, smoothing_s=sigma)
             plan = plan_pour(program, self.milk_ml, station, espresso_ml=self.shot_ml)
             try:
