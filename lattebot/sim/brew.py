@@ -671,10 +671,10 @@ class Brew:
         q = self.q()
         q[:7] = q_start[:7]
         self.joint_move(q, "holding the cup out for the pour")
-        self.pour_cup_shift = self._cup_in_hand_shift()
+        cup_shift = self._cup_in_hand_shift()
         self.cm.hold("left", None)  # from here the pour model keeps the pitcher clear of the cup
         self.joint_move(q_start, "bringing the pitcher to the cup")
-        self._run_pour(plan)
+        self._run_pour(plan, cup_shift)
         # Back away from the cup along the pour direction, then stand the pitcher upright. The
         # capsules are too coarse this close to the cup: the workcell's meshes check these moves.
         self.cm.hold("right", None)
@@ -733,6 +733,13 @@ class Brew:
         self.cm.hold("left", None)
         self.cm.hold("right", None)
         why = []
+
+        def vessels_along(stride: int) -> dict[str, np.ndarray]:
+            sel = range(0, len(plan.t), stride)
+            return {"cup": np.array([plan.cup_pose(k) for k in sel]),
+                    "pitcher": np.array([plan.pitcher_pose(k) for k in sel])}
+
+        coarse, fine = vessels_along(25), vessels_along(12)
         for _, ql, psil, qal in options["left"]:
             for _, qr, psir, qar in options["right"]:
                 both = np.hstack([qal, qar])[::5]
@@ -740,9 +747,7 @@ class Brew:
                 if hits:
                     why.append(hits[0][1])
                     continue
-                sel = range(0, len(plan.t), 25)
-                clash = self.clashes(both, 1, props={"cup": np.array([plan.cup_pose(k) for k in sel]),
-                                                     "pitcher": np.array([plan.pitcher_pose(k) for k in sel])})
+                clash = self.clashes(both, 1, props=coarse)
                 if clash is not None:
                     why.append(clash)
                     continue
@@ -752,10 +757,7 @@ class Brew:
                     continue
                 # The full-rate joint paths again, every 50 ms: a wrist folding onto its own gripper
                 # between the coarse samples above would stop the pour.
-                sel = range(0, len(plan.t), 12)
-                clash = self.clashes(np.hstack([full[0].q[::12, :7], full[1].q[::12, 7:]]), 1,
-                                     props={"cup": np.array([plan.cup_pose(k) for k in sel]),
-                                            "pitcher": np.array([plan.pitcher_pose(k) for k in sel])})
+                clash = self.clashes(np.hstack([full[0].q[::12, :7], full[1].q[::12, 7:]]), 1, props=fine)
                 if clash is not None:
                     why.append(clash)
                     continue
@@ -839,7 +841,9 @@ class Brew:
             return shift
         return np.zeros(3)
 
-    def _run_pour(self, plan: PourPlan) -> None:
+    def _run_pour(self, plan: PourPlan, cup_shift: np.ndarray) -> None:
+        """Execute the planned pour; ``cup_shift`` (m, table frame): where the camera found the held
+        cup against its grip, which the pitcher's path follows."""
         cell, pitcher = self.cell, plan.pitcher
         nominal_l, nominal_r = self.pour_nominal
         servo = Servo(cell)
@@ -863,7 +867,6 @@ class Brew:
         weigher = PourWeigher(*self._planned_vertical_accelerations(plan), SMART_GRIPPER_MASS, TARE_SAMPLE,
                               MILK_DENSITY, GRAVITY, 250.0)
         control = FlowController(plan, pitcher, TARE_SAMPLE, 250.0)
-        cup_shift = getattr(self, "pour_cup_shift", np.zeros(3))
         shift_filter = ThreeStageLowPass(250.0, (3,))
         # The wrist's vertical force (N, bias compensated), read right after each physics step: the
         # workcell's liquid update recomputes the state, and a sensor read after it is not a measurement.

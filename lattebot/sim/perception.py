@@ -72,11 +72,8 @@ def locate_cup(rgb: np.ndarray, depth: np.ndarray, fovy_deg: float, cam_pos: np.
 
     pts = back_project(depth, fovy_deg, cam_pos, cam_mat)
     height = pts[..., 2] - TABLE_TOP_Z
-    img = rgb.astype(float) / 255.0
-    bright = img.min(axis=-1) > 0.55
-    unsaturated = (img.max(axis=-1) - img.min(axis=-1)) < 0.12
     band = np.abs(height - rim_height) < 0.004
-    mask = bright & unsaturated & band
+    mask = _porcelain(rgb) & band
     labels, n = ndimage.label(mask)
     if n == 0:
         raise NotFoundError("no cup rim in the overhead image")
@@ -95,6 +92,29 @@ def locate_cup(rgb: np.ndarray, depth: np.ndarray, fovy_deg: float, cam_pos: np.
     _, xy, c, r, res = best
     c, r, res, xy = _trimmed_circle(xy)
     return CupDetection(np.array([c[0], c[1], 0.0]), r, int(len(xy)), res)
+
+
+def _porcelain(rgb: np.ndarray) -> np.ndarray:
+    """Pixels of porcelain white: bright and unsaturated (H, W) bool."""
+    img = rgb.astype(float) / 255.0
+    return (img.min(axis=-1) > 0.55) & ((img.max(axis=-1) - img.min(axis=-1)) < 0.12)
+
+
+def _overhead_rgbd(cell: Workcell, camera: Camera | None) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+    """Render the overhead camera of ``cell`` (``camera`` if given, else a temporary one): RGB,
+    depth (m), vertical field of view (deg), camera position and rotation (world)."""
+    import mujoco
+
+    own = camera is None
+    cam = camera or Camera(cell, "overhead", cell.config.camera_width, cell.config.camera_height)
+    try:
+        rgb, depth = cam.rgb(), cam.depth()
+    finally:
+        if own:
+            cam.close()
+    cid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
+    return (rgb, depth, float(cell.model.cam_fovy[cid]), cell.data.cam_xpos[cid].copy(),
+            cell.data.cam_xmat[cid].reshape(3, 3).copy())
 
 
 def _trimmed_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
@@ -121,21 +141,10 @@ def locate_held_cup(cell: Workcell, expected: np.ndarray, camera: Camera | None 
     """Find the held cup's rim in the overhead RGB-D image of ``cell`` near where the cup body should
     be (``expected``: its pose (4, 4), table frame, z up its axis): the rim's offset in that frame.
     Raises :class:`NotFoundError` when too little of the rim is in view."""
-    import mujoco
-
-    own = camera is None
-    cam = camera or Camera(cell, "overhead", cell.config.camera_width, cell.config.camera_height)
-    try:
-        rgb, depth = cam.rgb(), cam.depth()
-    finally:
-        if own:
-            cam.close()
-    cid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
-    pts = back_project(depth, float(cell.model.cam_fovy[cid]), cell.data.cam_xpos[cid].copy(),
-                       cell.data.cam_xmat[cid].reshape(3, 3).copy()).reshape(-1, 3)
+    rgb, depth, fovy, cam_pos, cam_mat = _overhead_rgbd(cell, camera)
+    pts = back_project(depth, fovy, cam_pos, cam_mat).reshape(-1, 3)
     pts[:, 2] -= TABLE_TOP_Z
-    img = rgb.astype(float).reshape(-1, 3) / 255.0
-    porcelain = (img.min(axis=-1) > 0.55) & ((img.max(axis=-1) - img.min(axis=-1)) < 0.12)
+    porcelain = _porcelain(rgb).reshape(-1)
     g = cell.config.cup_geometry
     local = (pts - expected[:3, 3]) @ expected[:3, :3]
     r = np.hypot(local[:, 0], local[:, 1])
@@ -151,20 +160,8 @@ def locate_held_cup(cell: Workcell, expected: np.ndarray, camera: Camera | None 
 
 def locate_cup_in_cell(cell: Workcell, camera: Camera | None = None) -> CupDetection:
     """Render the overhead camera of ``cell`` and locate the cup (table frame, m)."""
-    import mujoco
-
-    own = camera is None
-    cam = camera or Camera(cell, "overhead", cell.config.camera_width, cell.config.camera_height)
-    try:
-        rgb, depth = cam.rgb(), cam.depth()
-    finally:
-        if own:
-            cam.close()
-    cid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
     g = cell.config.cup_geometry
-    return locate_cup(rgb, depth, float(cell.model.cam_fovy[cid]), cell.data.cam_xpos[cid].copy(),
-                      cell.data.cam_xmat[cid].reshape(3, 3).copy(), rim_height=g.height,
-                      outer_radius=g.rim_outer_radius)
+    return locate_cup(*_overhead_rgbd(cell, camera), rim_height=g.height, outer_radius=g.rim_outer_radius)
 
 
 def random_cup_placement(rng: np.random.Generator, cell: Workcell):  # type: ignore[no-untyped-def]
