@@ -282,6 +282,11 @@ def build_parser() -> argparse.ArgumentParser:
     from lattebot import brew_command
 
     brew_command.add_parser(sub)
+    from lattebot.egm import command as egm_command
+    from lattebot.sim import vy_command
+
+    egm_command.add_parser(sub)
+    vy_command.add_parser(sub)
 
     p = sub.add_parser("demo", help="kinematics demo: both arms hold a cup pose, over all arm angles")
     p.add_argument("--out", default="out", help="folder for the figure (default ./out)")

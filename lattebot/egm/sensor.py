@@ -78,7 +78,8 @@ class EgmSensorServer:
         self.foreign = 0
         self.malformed = 0
         self.log_dir = Path(log_dir) if log_dir else None
-        #: Every answer: (side, robot seqno, robot time s, sensor seqno, processing us, feedback q, reference q).
+        #: Every answer: (side, robot seqno, robot time s, sensor seqno, processing us, feedback q,
+        #: reference q, whether it repeated the held reference).
         self.rows: list[tuple] = []
         self.proc_us: list[float] = []
         self.gaps_ms = {s: 0.0 for s in SIDES}
@@ -87,8 +88,9 @@ class EgmSensorServer:
         for s in self.socks.values():
             s.close()
 
-    def run(self, stop_event=None) -> dict:  # type: ignore[no-untyped-def]
-        """Serve until the streamer is done, refuses or stops, or ``stop_event`` is set; the report."""
+    def run(self, stop_event=None, progress=None) -> dict:  # type: ignore[no-untyped-def]
+        """Serve until the streamer is done, refuses or stops, or ``stop_event`` is set; the report.
+        ``progress(robot_time_s)`` is called now and then while streaming."""
         cfg, st = self.config, self.streamer
         t_open = time.monotonic()
         last_rx = {s: None for s in SIDES}
@@ -120,6 +122,8 @@ class EgmSensorServer:
                     if st.phase != "stopped" or link_lost or stopped_at is not None and now - stopped_at > cfg.stop_hold:
                         break
                     stopped_at = stopped_at or now
+                if progress is not None and st.t0 is not None and st.latest:
+                    progress(max(st.robot_time(x) for x in st.latest.values()))
                 wait = cfg.link_timeout / 4
                 ready, _, _ = select.select(list(self.socks.values()), [], [], wait)
                 for sock in ready:
@@ -164,7 +168,7 @@ class EgmSensorServer:
                 self.proc_us.append(1e6 * (t_tx - t_rx))
                 if state is not None:
                     self.rows.append((side, state.seqno, st.robot_time(state), ref.seqno, 1e6 * (t_tx - t_rx),
-                                      state.q, ref.q))
+                                      state.q, ref.q, st.last_was_hold))
 
     def report(self) -> dict:
         rep = self.streamer.report()
@@ -184,9 +188,9 @@ class EgmSensorServer:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         with (self.log_dir / "egm_log.csv").open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["side", "robot_seqno", "robot_time_s", "sensor_seqno", "processing_us",
+            w.writerow(["side", "robot_seqno", "robot_time_s", "sensor_seqno", "processing_us", "held",
                         *[f"feedback_axis{i}_deg" for i in range(1, 8)], *[f"reference_axis{i}_deg" for i in range(1, 8)]])
-            for side, rseq, t, sseq, us, q, r in self.rows:
-                w.writerow([side, rseq, f"{t:.6f}", sseq, f"{us:.1f}", *(f"{v:.6f}" for v in chain_to_abb_deg(q)),
+            for side, rseq, t, sseq, us, q, r, held in self.rows:
+                w.writerow([side, rseq, f"{t:.6f}", sseq, f"{us:.1f}", int(held), *(f"{v:.6f}" for v in chain_to_abb_deg(q)),
                             *(f"{v:.9f}" for v in chain_to_abb_deg(r))])
         (self.log_dir / "report.json").write_text(json.dumps(self.report(), indent=2))

@@ -124,6 +124,8 @@ class Streamer:
         self.clamped = 0
         self.worst_clamp_rad = 0.0
         self.stale = 0
+        #: Whether the last answer repeated the held reference (stale message, end, safe stop).
+        self.last_was_hold = False
         self._cache: tuple[float, Setpoint | None] | None = None
 
     # -- lifecycle
@@ -227,22 +229,25 @@ class Streamer:
     def _guard(self, arm: _Arm, q: np.ndarray, clock: float, s: slice) -> np.ndarray:
         lo, hi, vmax = self.limits.lower[s], self.limits.upper[s], self.limits.velocity[s]
         out = np.clip(q, lo, hi)
-        prev = arm.ref if arm.ref is not None else self.latest_q(s)
-        dt = max(0.0, clock - (arm.ref_clock if arm.ref is not None else clock))
-        out = np.clip(out, prev - vmax * dt, prev + vmax * dt)
+        if arm.ref is not None:
+            prev, reach = arm.ref, vmax * max(0.0, clock - arm.ref_clock)
+        else:
+            # An arm's first reference: the start check allowed the plan's first sample to be
+            # start_tolerance_deg from the feedback; then vmax for the time since the start.
+            side = "left" if s.start == 0 else "right"
+            prev = self.latest[side].q
+            reach = np.radians(self.config.start_tolerance_deg) + vmax * max(0.0, clock - self.t0)
+        out = np.clip(out, prev - reach, prev + reach)
         excess = float(np.abs(out - q).max())
         if excess > 1e-12:
             self.clamped += 1
             self.worst_clamp_rad = max(self.worst_clamp_rad, excess)
         return out
 
-    def latest_q(self, s: slice) -> np.ndarray:
-        side = "left" if s.start == 0 else "right"
-        return self.latest[side].q
-
     def _send(self, side: str, q: np.ndarray, qd: np.ndarray | None, clock: float, tm_ms: int) -> Reference:
         arm = self.arms[side]
         arm.ref, arm.ref_clock = q, clock
+        self.last_was_hold = False
         arm.history.append((clock, q))
         arm.seqno += 1
         arm.sent += 1
@@ -252,6 +257,7 @@ class Streamer:
         arm = self.arms[side]
         if arm.ref is None:
             return None
+        self.last_was_hold = True
         arm.seqno += 1
         arm.sent += 1
         return Reference(arm.seqno, tm_ms, arm.ref, np.zeros(7))

@@ -117,9 +117,9 @@ class VirtualYumiResult:
     sent: int
     received: int
     counts: dict = field(default_factory=dict)
+    #: Per delivered message, in order: reply time (s), NaN when no answer came before the next
+    #: message, -1 when the answer was lost to an injected drop.
     reply_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    missed: int = 0
-    answerable: int = 0
     references_outside_limits: int = 0
     late_cycles: int = 0
 
@@ -131,8 +131,20 @@ class VirtualYumiResult:
         dt = np.diff(self.t)[:, None]
         return float(np.max(np.abs(np.diff(self.q, axis=0)) / (vmax * dt)))
 
+    def in_session(self) -> np.ndarray:
+        """The reply times (s, NaN = missed) between the first and the last answered message: the
+        messages before the sensor started answering and after it finished are not its misses."""
+        r = self.reply_s
+        ok = np.flatnonzero(r >= 0)
+        if not len(ok):
+            return np.zeros(0)
+        r = r[ok[0]:ok[-1] + 1]
+        return r[(r >= 0) | np.isnan(r)]
+
     def summary(self) -> dict:
-        rs = self.reply_s * 1e3
+        session = self.in_session()
+        missed = int(np.isnan(session).sum())
+        rs = session[~np.isnan(session)] * 1e3
         pct = (lambda p: float(np.percentile(rs, p))) if len(rs) else (lambda p: float("nan"))
         return {
             "cycles": int(len(self.t)), "robot_time_s": float(self.t[-1]) if len(self.t) else 0.0,
@@ -140,8 +152,8 @@ class VirtualYumiResult:
             "reply_ms": {"median": pct(50), "p1": pct(1), "p99": pct(99), "p99.9": pct(99.9),
                          "max": float(rs.max()) if len(rs) else float("nan"),
                          "spread_p1_p99": pct(99) - pct(1)},
-            "replies_missing_their_cycle": self.missed, "messages_expecting_a_reply": self.answerable,
-            "missed_fraction": self.missed / self.answerable if self.answerable else 0.0,
+            "replies_missing_their_cycle": missed, "messages_expecting_a_reply": int(len(session)),
+            "missed_fraction": missed / len(session) if len(session) else 0.0,
             "cycles_started_late": self.late_cycles,
             "references_outside_limits": self.references_outside_limits,
             "max_step_over_velocity_limit": self.max_step_ratio(),
@@ -206,13 +218,13 @@ class VirtualYumi:
         delay = deque([y.copy()] * cfg.delay_cycles)
         alpha = 1.0 - math.exp(-2.0 * math.pi * cfg.filter_hz * T)
         rows_t, rows_q, rows_y, rows_r = [], [], [], []
-        replies: list[float] = []
         counts = dict(dropped_out=0, dropped_in=0, reordered=0, duplicated=0, stalled_cycles=0,
                       malformed_replies=0, stale_replies=0, garbage_sent=0)
         held: dict[str, bytes | None] = {s: None for s in SIDES}
-        send_ts = {s: None for s in SIDES}
-        answered = {s: True for s in SIDES}
-        sent = received = missed = answerable = outside = late = 0
+        send_ts = {s: 0.0 for s in SIDES}
+        pending: dict[str, int | None] = {s: None for s in SIDES}  # index into reply of the open message
+        reply: list[float] = []  # per delivered message: reply time (s), NaN never in its cycle, -1 lost
+        sent = received = outside = late = 0
         seq = 0
         motors_on, following, egm_on = True, True, True
         garbage_done = False
@@ -234,7 +246,9 @@ class VirtualYumi:
                             buf, ts = got
                             if f.drop and self.rng.random() < f.drop:
                                 counts["dropped_in"] += 1
-                                answered[side] = True  # lost on the wire, not late
+                                if pending[side] is not None:
+                                    reply[pending[side]] = -1.0  # lost on the wire, not late
+                                    pending[side] = None
                                 continue
                             try:
                                 r = decode_reference(buf)
@@ -244,9 +258,9 @@ class VirtualYumi:
                             received += 1
                             last_reply = time.monotonic()
                             first_reply = first_reply or last_reply
-                            if not answered[side] and send_ts[side] is not None:
-                                replies.append(ts - send_ts[side])
-                                answered[side] = True
+                            if pending[side] is not None:
+                                reply[pending[side]] = ts - send_ts[side]
+                                pending[side] = None
                             if r.seqno <= ref_seq[side]:
                                 counts["stale_replies"] += 1
                                 continue
@@ -281,10 +295,7 @@ class VirtualYumi:
                 cut = f.cut_at is not None and t >= f.cut_at
                 if stalled:
                     counts["stalled_cycles"] += 1
-                for side in SIDES:
-                    if not answered[side]:
-                        missed += 1
-                    answered[side] = True
+                pending = {s: None for s in SIDES}  # an answer after the next message missed its cycle
                 if not (stalled or cut):
                     seq += 1
                     for side in SIDES:
@@ -317,8 +328,8 @@ class VirtualYumi:
                             sent += 1
                             delivered = delivered or b is buf
                         if delivered:
-                            answered[side] = False
-                            answerable += 1
+                            pending[side] = len(reply)
+                            reply.append(float("nan"))
                     if f.garbage_at is not None and t >= f.garbage_at:
                         garbage_done = True
                 # 3. delay line and filter, 4. physics
@@ -346,5 +357,5 @@ class VirtualYumi:
         finally:
             self.close()
         return VirtualYumiResult(np.array(rows_t), np.array(rows_q).reshape(-1, 14), np.array(rows_y).reshape(-1, 14),
-                                 np.array(rows_r).reshape(-1, 14), sent, received, counts, np.array(replies),
-                                 missed, answerable, outside, late)
+                                 np.array(rows_r).reshape(-1, 14), sent, received, counts, np.array(reply),
+                                 outside, late)

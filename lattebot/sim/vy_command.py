@@ -1,0 +1,98 @@
+"""``lattebot virtual-yumi``: the MuJoCo workcell playing a YuMi controller over EGM on loopback.
+
+    lattebot virtual-yumi [--start out/brew/trajectory.csv] [--port-left 6511] [--port-right 6512]
+                          [--drop 0.01] [--stall-at 2.0] [--reorder 0.01] [--duplicate 0.01]
+                          [--motors-off-at 5.0] [--report vy.json]
+
+It sends EgmRobot for both arms at 250 Hz to the sensor (``lattebot egm``) and follows the answers
+(timing model: lattebot/sim/virtual_yumi.py and docs/egm.md). It listens and sends on loopback only
+unless --bind names another interface. It ends after --duration s of robot time, or --idle-exit s
+after the sensor's last answer, or on Ctrl-C, and prints a JSON summary (reply times, missed cycles,
+faults injected, largest joint step against the velocity limit).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import lattebot.sim  # noqa: F401  (MUJOCO_GL default before MuJoCo loads)
+
+
+def cmd_virtual_yumi(args: argparse.Namespace) -> int:
+    import threading
+
+    from lattebot.sim import scene
+    from lattebot.sim.virtual_yumi import Faults, VirtualYumi, VirtualYumiConfig
+
+    faults = Faults(args.drop, args.reorder, args.duplicate, args.stall_at, args.stall_ms / 1e3, args.motors_off_at,
+                    args.stuck_at, args.cut_at, args.garbage_at, args.seed)
+    config = VirtualYumiConfig(args.sensor, args.port_left, args.port_right, args.bind, delay_cycles=args.delay_cycles,
+                               filter_hz=args.filter_hz, duration=args.duration, idle_exit=args.idle_exit,
+                               wait_exit=args.wait, faults=faults)
+    if args.bind not in ("127.0.0.1", "localhost", "::1"):
+        print(f"warning: serving on {args.bind}, not only loopback", file=sys.stderr)
+    start_q = None
+    if args.start:
+        from lattebot.motion.trajectory import Trajectory
+
+        start_q = Trajectory.from_csv(args.start).q[0]
+    cell = scene.Workcell.build(scene.SceneConfig(visual_meshes="coarse"))
+    vy = VirtualYumi(cell, config, start_q)
+    print(f"virtual YuMi: EgmRobot at 250 Hz to {args.sensor}:{args.port_left} (left) and :{args.port_right} "
+          f"(right)", file=sys.stderr, flush=True)
+    stop = threading.Event()
+    try:
+        result = vy.run(stop)
+    except KeyboardInterrupt:
+        stop.set()
+        return 0
+    summary = result.summary()
+    text = json.dumps(summary, indent=2)
+    if args.report:
+        Path(args.report).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.report).write_text(text)
+    if args.log:
+        import numpy as np
+
+        np.savez_compressed(args.log, t=result.t, q=result.q, y=result.y, r=result.r, reply_s=result.reply_s)
+    print(text)
+    return 0
+
+
+def _prob(text: str) -> float:
+    v = float(text)
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"a probability must be 0..1 (0.01 = 1 %), got {text}")
+    return v
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("virtual-yumi", help="the MuJoCo workcell as an EGM robot controller on loopback",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--sensor", default="127.0.0.1", help="the EGM sensor's address (default loopback)")
+    p.add_argument("--port-left", type=int, default=6511, help="sensor's port for the left arm (default 6511)")
+    p.add_argument("--port-right", type=int, default=6512, help="sensor's port for the right arm (default 6512)")
+    p.add_argument("--bind", default="127.0.0.1", help="local interface to send from (default loopback)")
+    p.add_argument("--start", help="trajectory CSV whose first sample the arms start at (default: the ready pose)")
+    p.add_argument("--duration", type=float, help="stop after this many seconds of robot time")
+    p.add_argument("--idle-exit", type=float, default=1.0, help="stop this many s after the sensor's last answer")
+    p.add_argument("--wait", type=float, help="stop if the sensor never answers within this many s")
+    p.add_argument("--delay-cycles", type=int, default=1, help="reference delay line, cycles of 4 ms (default 1)")
+    p.add_argument("--filter-hz", type=float, default=20.0, help="reference low-pass cutoff, Hz (default 20)")
+    g = p.add_argument_group("faults (robot times in s)")
+    g.add_argument("--drop", type=_prob, default=0.0, help="probability each packet is lost, each way")
+    g.add_argument("--reorder", type=_prob, default=0.0, help="probability a message goes out after the next one")
+    g.add_argument("--duplicate", type=_prob, default=0.0, help="probability a message is sent twice")
+    g.add_argument("--stall-at", type=float, help="stop sending for --stall-ms from this robot time")
+    g.add_argument("--stall-ms", type=float, default=20.0, help="stall length (ms, default 20)")
+    g.add_argument("--motors-off-at", type=float, help="motors off (brakes) at this robot time")
+    g.add_argument("--stuck-at", type=float, help="arms stop following the references (motors on) at this time")
+    g.add_argument("--cut-at", type=float, help="stop sending for good at this robot time (a lost link)")
+    g.add_argument("--garbage-at", type=float, help="send one malformed packet per arm at this robot time")
+    g.add_argument("--seed", type=int, default=0, help="random seed of the packet faults")
+    p.add_argument("--report", help="write the JSON summary here too")
+    p.add_argument("--log", help="write per-cycle arrays (t, q, y, r, reply_s) to this .npz")
+    p.set_defaults(func=cmd_virtual_yumi)
