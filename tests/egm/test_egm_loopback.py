@@ -11,27 +11,13 @@ import pytest
 
 from lattebot.egm.sensor import EgmSensorServer, SensorConfig
 from lattebot.egm.streamer import StreamConfig, Streamer, TrajectorySource
-from lattebot.motion.joint_move import move_to_config
-from lattebot.motion.trajectory import SIDES, Trajectory
-from lattebot.sim import scene
+from lattebot.motion.trajectory import SIDES
 from lattebot.sim.virtual_yumi import Faults, VirtualYumi, VirtualYumiConfig
 
 #: A measured per-cycle joint step above this many velocity limits x 4 ms would be a jump. The
 #: servos overshoot the velocity-limited command a little when a late answer makes the reference
 #: catch up; a jump is many times the limit.
 NO_JUMP = 1.5
-
-
-@pytest.fixture(scope="module")
-def cell() -> scene.Workcell:
-    return scene.Workcell.build(scene.SceneConfig(visual_meshes="coarse"))
-
-
-@pytest.fixture(scope="module")
-def traj() -> Trajectory:
-    q0 = scene.ready_qpos14()
-    q1 = q0 + np.radians([25, 15, -20, 10, 30, -25, 40, -25, 15, 20, 10, -30, 25, -40])
-    return move_to_config(q0, q1, speed=1.0)
 
 
 def stream(cell, traj, faults=Faults(), start_q=None, config=StreamConfig(hold_s=0.1)):  # type: ignore[no-untyped-def]
