@@ -109,13 +109,6 @@ class EgmSensorServer:
                             f"{cfg.bind} ports {self.ports} within {cfg.wait_timeout:.0f} s: is EGMRunJoint running "
                             "and the UdpUc device pointing at this address?")
                     break
-                if st.phase in ("streaming", "holding"):
-                    for side in SIDES:
-                        if last_rx[side] is not None and now - last_rx[side] > cfg.link_timeout:
-                            link_lost = True
-                            st.stop(f"{side} arm: no EgmRobot message for {1e3 * (now - last_rx[side]):.0f} ms "
-                                    f"(link timeout {1e3 * cfg.link_timeout:.0f} ms) at robot time "
-                                    f"{st.robot_time(st.latest[side]):.3f} s")
                 if st.finished:
                     # After a safe stop, go on answering with the held reference for a moment (the
                     # controller ramps down on it), unless the link is gone: nobody to hold for.
@@ -129,11 +122,26 @@ class EgmSensorServer:
                 for sock in ready:
                     side = by_fd[sock.fileno()]
                     self._drain(side, sock, last_rx)
+                if st.phase in ("streaming", "holding") and self._silent(last_rx):
+                    # Before calling the link lost, read what may have queued while this process
+                    # itself was held up.
+                    for sock in select.select(list(self.socks.values()), [], [], 0)[0]:
+                        self._drain(by_fd[sock.fileno()], sock, last_rx)
+                    now = time.monotonic()
+                    for side in self._silent(last_rx) if st.phase in ("streaming", "holding") else []:
+                        link_lost = True
+                        st.stop(f"{side} arm: no EgmRobot message for {1e3 * (now - last_rx[side]):.0f} ms "
+                                f"(link timeout {1e3 * cfg.link_timeout:.0f} ms) at robot time "
+                                f"{st.robot_time(st.latest[side]):.3f} s")
         finally:
             self.close()
             if self.log_dir is not None:
                 self._write_log()
         return self.report()
+
+    def _silent(self, last_rx: dict) -> list[str]:
+        now = time.monotonic()
+        return [s for s in SIDES if last_rx[s] is not None and now - last_rx[s] > self.config.link_timeout]
 
     def _drain(self, side: str, sock: socket.socket, last_rx: dict) -> None:
         st = self.streamer

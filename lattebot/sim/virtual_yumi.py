@@ -122,6 +122,8 @@ class VirtualYumiResult:
     reply_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     references_outside_limits: int = 0
     late_cycles: int = 0
+    #: Longest wall-clock time between two cycles (s): 4 ms unless this process was held up.
+    longest_cycle_s: float = 0.0
 
     def max_step_ratio(self) -> float:
         """Largest per-cycle measured joint step over (velocity limit x cycle time): above ~1 a jump."""
@@ -154,7 +156,7 @@ class VirtualYumiResult:
                          "spread_p1_p99": pct(99) - pct(1)},
             "replies_missing_their_cycle": missed, "messages_expecting_a_reply": int(len(session)),
             "missed_fraction": missed / len(session) if len(session) else 0.0,
-            "cycles_started_late": self.late_cycles,
+            "cycles_started_late": self.late_cycles, "longest_cycle_ms": 1e3 * self.longest_cycle_s,
             "references_outside_limits": self.references_outside_limits,
             "max_step_over_velocity_limit": self.max_step_ratio(),
         }
@@ -225,6 +227,7 @@ class VirtualYumi:
         pending: dict[str, int | None] = {s: None for s in SIDES}  # index into reply of the open message
         reply: list[float] = []  # per delivered message: reply time (s), NaN never in its cycle, -1 lost
         sent = received = outside = late = 0
+        longest, last_cycle = 0.0, None
         seq = 0
         motors_on, following, egm_on = True, True, True
         garbage_done = False
@@ -273,6 +276,10 @@ class VirtualYumi:
                     if time.monotonic() >= deadline:
                         break
                 t = k * T
+                now = time.monotonic()
+                if last_cycle is not None:
+                    longest = max(longest, now - last_cycle)
+                last_cycle = now
                 if stop_event is not None and stop_event.is_set():
                     break
                 if cfg.duration is not None and t > cfg.duration:
@@ -358,4 +365,4 @@ class VirtualYumi:
             self.close()
         return VirtualYumiResult(np.array(rows_t), np.array(rows_q).reshape(-1, 14), np.array(rows_y).reshape(-1, 14),
                                  np.array(rows_r).reshape(-1, 14), sent, received, counts, np.array(reply),
-                                 outside, late)
+                                 outside, late, longest)

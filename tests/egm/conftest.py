@@ -20,3 +20,4 @@ def traj() -> Trajectory:
     q0 = scene.ready_qpos14()
     q1 = q0 + np.radians([25, 15, -20, 10, 30, -25, 40, -25, 15, 20, 10, -30, 25, -40])
     return move_to_config(q0, q1, speed=1.0)
+

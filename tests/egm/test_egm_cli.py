@@ -11,6 +11,7 @@ import threading
 
 import numpy as np
 import pytest
+from egm_helpers import host_stalled
 
 from lattebot.cli import main
 from lattebot.egm.sensor import EgmSensorServer, SensorConfig
@@ -65,6 +66,19 @@ def test_write_rapid(tmp_path, csv, traj):
 @pytest.mark.parametrize("faults, code, says", [(Faults(), 0, "held the last setpoint"),
                                                (Faults(cut_at=0.3), 3, "safe stop")])
 def test_egm_command_against_the_virtual_yumi(cell, traj, csv, tmp_path, faults, code, says):
+    for _ in range(3):
+        proc, out, err, result = _egm_against_vy(cell, traj, csv, tmp_path, faults)
+        if not host_stalled(err, result, faults):
+            break
+    assert proc.returncode == code, err
+    assert says in err
+    report = json.loads(out)
+    assert report["phase"] == ("done" if code == 0 else "stopped")
+    log = (tmp_path / "log" / "egm_log.csv").read_text().splitlines()
+    assert log[0].startswith("side,robot_seqno,robot_time_s") and len(log) > 100
+
+
+def _egm_against_vy(cell, traj, csv, tmp_path, faults):  # type: ignore[no-untyped-def]
     proc = subprocess.Popen([sys.executable, "-m", "lattebot.cli", "egm", "--trajectory", csv, "--port-left", "0",
                              "--port-right", "0", "--quiet", "--hold", "0.1", "--wait", "20", "--log",
                              str(tmp_path / "log")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -73,17 +87,13 @@ def test_egm_command_against_the_virtual_yumi(cell, traj, csv, tmp_path, faults,
         ports = [int(p) for p in re.findall(r"port (\d+)", line)]
         assert len(ports) == 2, line
         cell.reset()
-        VirtualYumi(cell, VirtualYumiConfig(port_left=ports[0], port_right=ports[1], idle_exit=0.25, wait_exit=10,
-                                            duration=traj.duration + 2, faults=faults), traj.q[0]).run()
+        result = VirtualYumi(cell, VirtualYumiConfig(port_left=ports[0], port_right=ports[1], idle_exit=0.25,
+                                                     wait_exit=10, duration=traj.duration + 2, faults=faults),
+                             traj.q[0]).run()
         out, err = proc.communicate(timeout=20)
     finally:
         proc.kill()
-    assert proc.returncode == code, err
-    assert says in err
-    report = json.loads(out)
-    assert report["phase"] == ("done" if code == 0 else "stopped")
-    log = (tmp_path / "log" / "egm_log.csv").read_text().splitlines()
-    assert log[0].startswith("side,robot_seqno,robot_time_s") and len(log) > 100
+    return proc, out, err, result
 
 
 def test_virtual_yumi_command_against_the_sensor(traj):

@@ -8,6 +8,7 @@ import threading
 
 import numpy as np
 import pytest
+from egm_helpers import host_stalled
 
 from lattebot.egm.sensor import EgmSensorServer, SensorConfig
 from lattebot.egm.streamer import StreamConfig, Streamer, TrajectorySource
@@ -20,7 +21,7 @@ from lattebot.sim.virtual_yumi import Faults, VirtualYumi, VirtualYumiConfig
 NO_JUMP = 1.5
 
 
-def stream(cell, traj, faults=Faults(), start_q=None, config=StreamConfig(hold_s=0.1)):  # type: ignore[no-untyped-def]
+def stream(cell, traj, faults=Faults(), start_q=None, config=StreamConfig(hold_s=0.1), retry=2):  # type: ignore[no-untyped-def]
     cell.reset()
     server = EgmSensorServer(Streamer(TrajectorySource(traj), config),
                              SensorConfig(port_left=0, port_right=0, wait_timeout=5.0))
@@ -34,7 +35,10 @@ def stream(cell, traj, faults=Faults(), start_q=None, config=StreamConfig(hold_s
     result = vy.run()
     thread.join(10.0)
     assert not thread.is_alive()
-    return out["report"], result, server
+    report = out["report"]
+    if retry and host_stalled(report["reason"], result, faults):
+        return stream(cell, traj, faults, start_q, config, retry - 1)
+    return report, result, server
 
 
 def plan_error_deg(server, traj) -> float:
