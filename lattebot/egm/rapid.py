@@ -5,7 +5,8 @@
 - ``EGM_L.mod`` (load it into task ``T_ROB_L``) and ``EGM_R.mod`` (``T_ROB_R``): move to the
   trajectory's first sample (``MoveAbsJ``, fine point), then ``EGMSetupUC`` on the arm's UdpUc
   device in joint mode, ``EGMActJoint`` (tool0, 4 ms sample rate, low-pass filter) and
-  ``EGMRunJoint``, which follows the references until it ends, then ``EGMReset``;
+  ``EGMRunJoint \\NoWaitCond``, which follows the references while the task serves SmartGripper
+  commands left in PERS variables over RWS (:mod:`lattebot.egm.rws_gripper`), then ``EGMReset``;
 - ``SIO_egm.cfg``: the two UdpUc transmission protocols (``COM_TRP``, RobotWare 6), each pointing at
   the sensor's address and that arm's port.
 
@@ -40,6 +41,14 @@ def rapid_module(side: str, start_q: np.ndarray, run_time_s: float, lp_filter_hz
     ! from the lattebot EGM sensor over the UdpUc device "{device}" (SIO_egm.cfg).
     ! Joints in degrees: robax = ABB axes 1-6, extax.eax_a = axis 7.
     LOCAL VAR egmident egm_id;
+    ! SmartGripper commands left over RWS (lattebot/egm/rws_gripper.py): cmd 1 g_MoveTo arg mm,
+    ! cmd 2 g_GripIn with arg N; a new seq starts a command, ack = seq when it is done.
+    ! TASK PERS: each arm task has its own (a plain PERS would be shared by both tasks).
+    TASK PERS num lb_grip_cmd := 0;
+    TASK PERS num lb_grip_arg := 0;
+    TASK PERS num lb_grip_seq := 0;
+    TASK PERS num lb_grip_ack := 0;
+    TASK PERS num lb_grip_pos := 0;
     ! Convergence band of every axis (deg).
     LOCAL CONST egm_minmax egm_cond := [-0.1, 0.1];
     ! The streamed trajectory's first sample: the sensor refuses to start more than 0.5 deg from it.
@@ -53,9 +62,24 @@ def rapid_module(side: str, start_q: np.ndarray, run_time_s: float, lp_filter_hz
         EGMActJoint egm_id \\Tool:=tool0 \\WObj:=wobj0
             \\J1:=egm_cond \\J2:=egm_cond \\J3:=egm_cond \\J4:=egm_cond \\J5:=egm_cond \\J6:=egm_cond \\J7:=egm_cond
             \\LpFilter:={lp_filter_hz:g} \\SampleRate:=4 \\MaxPosDeviation:=1000 \\MaxSpeedDeviation:=1000;
-        ! Runs until CondTime (the trajectory plus margin) or the sensor falls silent (CommTimeout).
-        EGMRunJoint egm_id, EGM_STOP_HOLD \\J1 \\J2 \\J3 \\J4 \\J5 \\J6 \\J7
+        ! Runs until CondTime (the trajectory plus margin) or the sensor falls silent (CommTimeout);
+        ! \\NoWaitCond: the task goes on to serve the gripper while the arm streams.
+        EGMRunJoint egm_id, EGM_STOP_HOLD \\NoWaitCond \\J1 \\J2 \\J3 \\J4 \\J5 \\J6 \\J7
             \\CondTime:={run_time_s:.1f} \\RampInTime:=0.05 \\PosCorrGain:=1;
+        lb_grip_ack := lb_grip_seq;
+        WHILE EGMGetState(egm_id) = EGM_STATE_RUNNING DO
+            IF lb_grip_seq <> lb_grip_ack THEN
+                TEST lb_grip_cmd
+                CASE 1:
+                    g_MoveTo lb_grip_arg;
+                CASE 2:
+                    g_GripIn \\holdForce:=lb_grip_arg;
+                ENDTEST
+                lb_grip_ack := lb_grip_seq;
+            ENDIF
+            lb_grip_pos := g_GetPos();
+            WaitTime 0.02;
+        ENDWHILE
         EGMReset egm_id;
     ERROR
         IF ERRNO = ERR_UDPUC_COMM THEN

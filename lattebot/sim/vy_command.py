@@ -5,7 +5,9 @@
                           [--motors-off-at 5.0] [--report vy.json]
 
 It sends EgmRobot for both arms at 250 Hz to the sensor (``lattebot egm``) and follows the answers
-(timing model: lattebot/sim/virtual_yumi.py and docs/egm.md). It listens and sends on loopback only
+(timing model: lattebot/sim/virtual_yumi.py and docs/egm.md). With --rws-port it also serves the
+SmartGrippers' RAPID variables over Robot Web Services (lattebot/sim/virtual_rws.py), the way the
+RAPID modules of ``lattebot egm --write-rapid`` expose them on a real YuMi. It listens and sends on loopback only
 unless --bind names another interface. It ends after --duration s of robot time, or --idle-exit s
 after the sensor's last answer, or on Ctrl-C, and prints a JSON summary (reply times, missed cycles,
 faults injected, largest joint step against the velocity limit).
@@ -40,15 +42,24 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
 
         start_q = Trajectory.from_csv(args.start).q[0]
     cell = scene.Workcell.build(scene.SceneConfig(visual_meshes="coarse"))
-    vy = VirtualYumi(cell, config, start_q)
+    variables = rws = None
+    if args.rws_port is not None:
+        from lattebot.sim.virtual_rws import RapidVariables, RwsServer
+
+        variables = RapidVariables()
+        rws = RwsServer(variables, args.bind, args.rws_port)
+    vy = VirtualYumi(cell, config, start_q, variables)
     print(f"virtual YuMi: EgmRobot at 250 Hz to {args.sensor}:{args.port_left} (left) and :{args.port_right} "
-          f"(right)", file=sys.stderr, flush=True)
+          f"(right)" + (f"; RWS (grippers) at {rws.url}" if rws else ""), file=sys.stderr, flush=True)
     stop = threading.Event()
     try:
         result = vy.run(stop)
     except KeyboardInterrupt:
         stop.set()
         return 0
+    finally:
+        if rws is not None:
+            rws.close()
     summary = result.summary()
     text = json.dumps(summary, indent=2)
     if args.report:
@@ -93,6 +104,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--cut-at", type=float, help="stop sending for good at this robot time (a lost link)")
     g.add_argument("--garbage-at", type=float, help="send one malformed packet per arm at this robot time")
     g.add_argument("--seed", type=int, default=0, help="random seed of the packet faults")
+    p.add_argument("--rws-port", type=int, metavar="PORT",
+                   help="also serve the grippers over RWS on this port of --bind (0: any free port, printed)")
     p.add_argument("--report", help="write the JSON summary here too")
     p.add_argument("--log", help="write per-cycle arrays (t, q, y, r, reply_s) to this .npz")
     p.set_defaults(func=cmd_virtual_yumi)

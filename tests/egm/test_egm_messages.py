@@ -98,3 +98,12 @@ def test_abb_robot_client_egm_interoperates():
         robot.close()
     finally:
         client.close()
+
+
+def test_the_egm_package_does_not_load_mujoco():
+    import subprocess
+    import sys
+
+    code = ("import sys, lattebot.egm.command, lattebot.egm.sensor, lattebot.egm.streamer, lattebot.egm.rapid; "
+            "assert 'mujoco' not in sys.modules, 'mujoco loaded'")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).returncode == 0
