@@ -167,8 +167,9 @@ class VirtualYumi:
     """Binds one UDP socket per arm on ``config.bind`` (port chosen by the OS) at construction."""
 
     def __init__(self, cell: Workcell, config: VirtualYumiConfig | None = None, start_q: np.ndarray | None = None,
-                 variables: RapidVariables | None = None) -> None:
+                 variables: RapidVariables | None = None, snapshot=None) -> None:  # type: ignore[no-untyped-def]
         self.cell = cell
+        self.snapshot = snapshot  # a virtual_camera.StateSnapshot to publish the state to, each cycle
         self.grippers = SmartGrippers(cell, variables) if variables is not None else None
         self.config = config or VirtualYumiConfig()
         if start_q is not None:
@@ -354,6 +355,8 @@ class VirtualYumi:
                 else:
                     servo.hold(T, fingers)
                     y, v = servo.q_ref.copy(), np.zeros(14)
+                if self.snapshot is not None:
+                    self.snapshot.publish(t, cell.data.qpos)
                 rows_t.append(t)
                 rows_q.append(q_meas)
                 rows_y.append(y.copy())

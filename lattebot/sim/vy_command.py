@@ -7,7 +7,8 @@
 It sends EgmRobot for both arms at 250 Hz to the sensor (``lattebot egm``) and follows the answers
 (timing model: lattebot/sim/virtual_yumi.py and docs/egm.md). With --rws-port it also serves the
 SmartGrippers' RAPID variables over Robot Web Services (lattebot/sim/virtual_rws.py), the way the
-RAPID modules of ``lattebot egm --write-rapid`` expose them on a real YuMi. It listens and sends on loopback only
+RAPID modules of ``lattebot egm --write-rapid`` expose them on a real YuMi; with --camera-port, the
+overhead RGB-D camera as a frame source (lattebot/sim/virtual_camera.py). It listens and sends on loopback only
 unless --bind names another interface. It ends after --duration s of robot time, or --idle-exit s
 after the sensor's last answer, or on Ctrl-C, and prints a JSON summary (reply times, missed cycles,
 faults injected, largest joint step against the velocity limit).
@@ -48,9 +49,16 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
 
         variables = RapidVariables()
         rws = RwsServer(variables, args.bind, args.rws_port)
-    vy = VirtualYumi(cell, config, start_q, variables)
+    snapshot = camera = None
+    if args.camera_port is not None:
+        from lattebot.sim.virtual_camera import CameraServer, StateSnapshot
+
+        snapshot = StateSnapshot(cell)
+        camera = CameraServer(cell, snapshot, args.bind, args.camera_port)
+    vy = VirtualYumi(cell, config, start_q, variables, snapshot)
     print(f"virtual YuMi: EgmRobot at 250 Hz to {args.sensor}:{args.port_left} (left) and :{args.port_right} "
-          f"(right)" + (f"; RWS (grippers) at {rws.url}" if rws else ""), file=sys.stderr, flush=True)
+          f"(right)" + (f"; RWS (grippers) at {rws.url}" if rws else "")
+          + (f"; overhead camera at {camera.url}" if camera else ""), file=sys.stderr, flush=True)
     stop = threading.Event()
     try:
         result = vy.run(stop)
@@ -60,6 +68,8 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
     finally:
         if rws is not None:
             rws.close()
+        if camera is not None:
+            camera.close()
     summary = result.summary()
     text = json.dumps(summary, indent=2)
     if args.report:
@@ -106,6 +116,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--seed", type=int, default=0, help="random seed of the packet faults")
     p.add_argument("--rws-port", type=int, metavar="PORT",
                    help="also serve the grippers over RWS on this port of --bind (0: any free port, printed)")
+    p.add_argument("--camera-port", type=int, metavar="PORT",
+                   help="also serve the overhead RGB-D camera (GET /camera/overhead, an .npz) on this port")
     p.add_argument("--report", help="write the JSON summary here too")
     p.add_argument("--log", help="write per-cycle arrays (t, q, y, r, reply_s) to this .npz")
     p.set_defaults(func=cmd_virtual_yumi)
