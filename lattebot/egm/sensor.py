@@ -169,7 +169,7 @@ class EgmSensorServer:
             if state is not None:
                 ref = st.on_message(side, state, tm_ms=int(1e3 * t_rx) & 0xFFFFFFFF)
             elif st.arms[side].ref is not None:
-                ref = st._hold(side, int(1e3 * t_rx) & 0xFFFFFFFF)
+                ref = st.hold(side, int(1e3 * t_rx) & 0xFFFFFFFF)
             if ref is not None:
                 sock.sendto(encode_reference(ref), addr)
                 t_tx = time.monotonic()

@@ -177,7 +177,7 @@ class Streamer:
         if state.seqno <= arm.last_seqno or state.clock < arm.last_clock:
             # A duplicate or a late, reordered message: never step back; repeat the last reference.
             self.stale += 1
-            return self._hold(side, tm_ms)
+            return self.hold(side, tm_ms)
         arm.last_seqno, arm.last_clock = state.seqno, state.clock
         self.latest[side] = state
         if self.phase == "waiting":
@@ -187,27 +187,27 @@ class Streamer:
             if self.phase != "streaming":
                 return None
         if self.finished:
-            return self._hold(side, tm_ms)
+            return self.hold(side, tm_ms)
         t = self.robot_time(state)
         if not state.motors_on:
             self.stop(f"{side} arm: motors went off at robot time {t:.3f} s")
-            return self._hold(side, tm_ms)
+            return self.hold(side, tm_ms)
         if not state.egm_running:
             self.stop(f"{side} arm: EGM stopped running at robot time {t:.3f} s")
-            return self._hold(side, tm_ms)
+            return self.hold(side, tm_ms)
         lag = self._lag(arm, state)
         if lag > np.radians(self.config.lag_bound_deg):
             self.stop(f"{side} arm: feedback is {np.degrees(lag):.2f} deg from every reference of the last "
                       f"{1e3 * self.config.lag_window_s:.0f} ms (bound {self.config.lag_bound_deg} deg) at robot "
                       f"time {t:.3f} s")
-            return self._hold(side, tm_ms)
+            return self.hold(side, tm_ms)
         sp = self._setpoint(t)
         if sp is None:
             if self.phase == "streaming":
                 self.phase, self.t_end = "holding", t
             if t >= self.t_end + self.config.hold_s:
                 self.phase = "done"
-            return self._hold(side, tm_ms)
+            return self.hold(side, tm_ms)
         s = arm_slice(side)
         q = self._guard(arm, sp.q[s], state.clock, s)
         vmax = self.limits.velocity[s]
@@ -253,7 +253,7 @@ class Streamer:
         arm.sent += 1
         return Reference(arm.seqno, tm_ms, q, qd)
 
-    def _hold(self, side: str, tm_ms: int) -> Reference | None:
+    def hold(self, side: str, tm_ms: int) -> Reference | None:
         arm = self.arms[side]
         if arm.ref is None:
             return None

@@ -8,6 +8,7 @@ import threading
 
 import numpy as np
 import pytest
+from egm_helpers import cell  # noqa: F401 (fixture)
 
 from lattebot.egm.camera import FrameError, HttpFrameSource
 from lattebot.sim import perception, render

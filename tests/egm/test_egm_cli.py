@@ -11,7 +11,7 @@ import threading
 
 import numpy as np
 import pytest
-from egm_helpers import host_stalled
+from egm_helpers import cell, host_stalled, traj  # noqa: F401 (fixtures)
 
 from lattebot.cli import main
 from lattebot.egm.sensor import EgmSensorServer, SensorConfig

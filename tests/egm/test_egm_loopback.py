@@ -8,7 +8,7 @@ import threading
 
 import numpy as np
 import pytest
-from egm_helpers import host_stalled
+from egm_helpers import cell, host_stalled, traj  # noqa: F401 (fixtures)
 
 from lattebot.egm.sensor import EgmSensorServer, SensorConfig
 from lattebot.egm.streamer import StreamConfig, Streamer, TrajectorySource

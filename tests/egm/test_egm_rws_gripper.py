@@ -7,6 +7,7 @@ import socket
 import threading
 
 import pytest
+from egm_helpers import cell  # noqa: F401 (fixture)
 from abb_robot_client.rws import ABBException
 
 from lattebot.egm.rws_gripper import RwsGripper
