@@ -41,8 +41,8 @@ from lattebot.motion.trajectory import Trajectory  # noqa: E402
 LATTEBOT = [sys.executable, "-m", "lattebot.cli"]
 
 
-def stream(traj_path: str, work: Path, vy_args: list[str], prefix: list[str]) -> tuple[dict, dict, dict, float]:
-    sensor = subprocess.Popen([*prefix, *LATTEBOT, "egm", "--trajectory", traj_path, "--port-left", "0", "--port-right", "0",
+def stream(traj_path: str, work: Path, vy_args: list[str], rt: list[str]) -> tuple[dict, dict, dict, float]:
+    sensor = subprocess.Popen([*LATTEBOT, "egm", *rt, "--trajectory", traj_path, "--port-left", "0", "--port-right", "0",
                                "--quiet", "--log", str(work / "sensor"), "--wait", "60"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = sensor.stderr.readline()
@@ -51,7 +51,7 @@ def stream(traj_path: str, work: Path, vy_args: list[str], prefix: list[str]) ->
         sensor.kill()
         raise SystemExit(f"sensor did not start: {line}{sensor.stderr.read()}")
     t0 = time.perf_counter()
-    vy = subprocess.run([*prefix, *LATTEBOT, "virtual-yumi", "--port-left", ports[0], "--port-right", ports[1],
+    vy = subprocess.run([*LATTEBOT, "virtual-yumi", *rt, "--port-left", ports[0], "--port-right", ports[1],
                          "--start", traj_path, "--idle-exit", "0.5", "--wait", "60", "--log", str(work / "vy.npz"),
                          *vy_args], capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -122,15 +122,15 @@ def main() -> None:
     ap.add_argument("--trajectory", default="/tmp/egm_brew/trajectory.csv")
     ap.add_argument("--json", help="write the figures here too")
     ap.add_argument("--fifo", type=int, metavar="PRIORITY",
-                    help="run both ends with real-time scheduling (chrt -f PRIORITY), as an EGM sensor on a "
-                         "shared machine would be run; needs the right to (root or CAP_SYS_NICE)")
+                    help="run both ends with real-time scheduling (their --realtime PRIORITY, SCHED_FIFO), as an "
+                         "EGM sensor on a shared machine would be run; needs root or CAP_SYS_NICE")
     args, vy_args = ap.parse_known_args()
     traj = Trajectory.from_csv(args.trajectory)
     machine_before = machine_info()
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)
-        prefix = ["chrt", "-f", str(args.fifo)] if args.fifo else []
-        report, vy, log, wall = stream(args.trajectory, work, vy_args, prefix)
+        rt = ["--realtime", str(args.fifo)] if args.fifo else []
+        report, vy, log, wall = stream(args.trajectory, work, vy_args, rt)
         ref_err = plan_error(work / "sensor" / "egm_log.csv", traj)
     # The sensor's robot time 0 is the controller clock of the start message: the first cycle at
     # which both arms had reported, i.e. the virtual YuMi's first reply arrives one cycle later.

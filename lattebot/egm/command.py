@@ -33,6 +33,9 @@ def cmd_egm(args: argparse.Namespace) -> int:
         return 0
     from lattebot.egm.sensor import EgmSensorServer, SensorConfig
 
+    from lattebot.egm.realtime import use_fifo
+
+    use_fifo(args.realtime)
     if args.link_timeout > 0.1:
         raise InputError("--link-timeout may be at most 0.1 s (100 ms without a message is a lost link)")
     config = StreamConfig(lag_bound_deg=args.lag_bound, hold_s=args.hold)
@@ -89,6 +92,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "last 100 ms (default 2)")
     p.add_argument("--hold", type=float, default=0.5, help="seconds to hold the last setpoint at the end (default 0.5)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--realtime", type=int, metavar="PRIORITY",
+                   help="run with real-time scheduling (SCHED_FIFO, 1..99); needs root or CAP_SYS_NICE")
     p.add_argument("--write-rapid", metavar="DIR",
                    help="instead of streaming: write the controller's RAPID modules (EGM_L.mod, EGM_R.mod) and "
                         "UdpUc devices (SIO_egm.cfg) for this trajectory into DIR")

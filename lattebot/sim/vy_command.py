@@ -55,6 +55,9 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
 
         snapshot = StateSnapshot(cell)
         camera = CameraServer(cell, snapshot, args.bind, args.camera_port)
+    from lattebot.egm.realtime import use_fifo
+
+    use_fifo(args.realtime)
     vy = VirtualYumi(cell, config, start_q, variables, snapshot)
     print(f"virtual YuMi: EgmRobot at 250 Hz to {args.sensor}:{args.port_left} (left) and :{args.port_right} "
           f"(right)" + (f"; RWS (grippers) at {rws.url}" if rws else "")
@@ -118,6 +121,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="also serve the grippers over RWS on this port of --bind (0: any free port, printed)")
     p.add_argument("--camera-port", type=int, metavar="PORT",
                    help="also serve the overhead RGB-D camera (GET /camera/overhead, an .npz) on this port")
+    p.add_argument("--realtime", type=int, metavar="PRIORITY",
+                   help="run with real-time scheduling (SCHED_FIFO, 1..99); needs root or CAP_SYS_NICE")
     p.add_argument("--report", help="write the JSON summary here too")
     p.add_argument("--log", help="write per-cycle arrays (t, q, y, r, reply_s) to this .npz")
     p.set_defaults(func=cmd_virtual_yumi)

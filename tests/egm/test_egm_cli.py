@@ -43,6 +43,11 @@ def test_trajectory_past_a_joint_limit_is_refused(tmp_path, traj, capsys):
     assert "refused before start" in capsys.readouterr().err
 
 
+def test_bad_realtime_priority_is_a_one_line_error(csv, capsys):
+    assert main(["egm", "--trajectory", csv, "--realtime", "0"]) == 2
+    assert "priority must be 1..99" in capsys.readouterr().err
+
+
 def test_no_robot_within_wait(csv, capsys):
     assert main(["egm", "--trajectory", csv, "--port-left", "0", "--port-right", "0", "--wait", "0.3",
                  "--quiet"]) == 2
