@@ -117,10 +117,48 @@ def in_process(traj: Trajectory) -> dict:
     return out
 
 
+def figure(path: str, log: dict, traj: Trajectory, t_start: float, title: str) -> None:
+    """Reply-time histogram, and the joint that moves fastest: plan, reference and measured."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lattebot.motion.trajectory import joint_names
+    from lattebot.report.trajectory_plots import save_figure
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
+    r = log["reply_s"]
+    ok = r[r >= 0] * 1e3
+    ok = ok[np.isfinite(ok)]
+    a.hist(ok, bins=np.linspace(0, max(4.5, float(ok.max()) if len(ok) else 4.5), 90), color="tab:blue")
+    a.axvline(4.0, color="tab:red", lw=1, label="4 ms cycle")
+    a.set_yscale("log")
+    a.set_xlabel("reply time (ms): message sent -> answer arrived")
+    a.set_ylabel("messages")
+    a.set_title(title, fontsize=9)
+    a.legend()
+    j = int(np.argmax(np.abs(traj.qd).max(axis=0)))
+    k = int(np.argmax(np.abs(traj.qd[:, j])))
+    tc = traj.t[k] - traj.t[0]
+    t = log["t"] - t_start
+    sel = (t > tc - 0.25) & (t < tc + 0.25)
+    tt = np.linspace(max(0.0, tc - 0.25), min(traj.duration, tc + 0.25), 400)
+    b.plot(tt, np.degrees(plan_at(traj, tt)[:, j]), color="k", lw=1, label="plan")
+    b.plot(t[sel], np.degrees(log["r"][sel, j]), ".", ms=3, color="tab:orange", label="reference received")
+    b.plot(t[sel], np.degrees(log["q"][sel, j]), color="tab:blue", lw=1.5, label="measured")
+    b.set_xlabel("robot time (s)")
+    b.set_ylabel(f"{joint_names()[j]} (deg)")
+    b.set_title(f"the fastest moment of the brew ({np.degrees(abs(traj.qd[k, j])):.0f} deg/s)", fontsize=9)
+    b.legend(fontsize=8)
+    save_figure(fig, path)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--trajectory", default="/tmp/egm_brew/trajectory.csv")
     ap.add_argument("--json", help="write the figures here too")
+    ap.add_argument("--figure", help="write a PNG: reply-time histogram and the fastest joint's tracking")
     ap.add_argument("--fifo", type=int, metavar="PRIORITY",
                     help="run both ends with real-time scheduling (their --realtime PRIORITY, SCHED_FIFO), as an "
                          "EGM sensor on a shared machine would be run; needs root or CAP_SYS_NICE")
@@ -152,6 +190,8 @@ def main() -> None:
         "wall_s_streaming": wall,
         "machine_before": machine_before, "machine_after": machine_info(),
     }
+    if args.figure:
+        figure(args.figure, log, traj, t_start, f"{figures['scheduling']}, faults: {' '.join(vy_args) or 'none'}")
     text = json.dumps(figures, indent=2)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
