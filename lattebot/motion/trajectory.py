@@ -37,6 +37,10 @@ def joint_names() -> tuple[str, ...]:
 
 
 GRIPPER_COLUMNS = ("gripper_l", "gripper_r")
+#: Caps on a trajectory CSV (docs/limits.md): file size (bytes), rows, and the time it spans (s).
+MAX_CSV_BYTES = 64 * 1024 * 1024
+MAX_ROWS = 1_000_000
+MAX_DURATION = 3600.0
 
 
 def arm_slice(side: str) -> slice:
@@ -114,12 +118,13 @@ class Trajectory:
         return Trajectory(t, q, qd, qdd, grip)
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the CSV described in the module docstring."""
+        """Write the CSV described in the module docstring, atomically (never half-written)."""
+        from lattebot.outputs import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         header = ["t", *joint_names(), *GRIPPER_COLUMNS]
         data = np.column_stack([self.t, self.q, self.gripper])
-        with path.open("w", newline="") as fh:
+        with atomic_path(path) as tmp, tmp.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(header)
             for row in data:
@@ -128,29 +133,61 @@ class Trajectory:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> "Trajectory":
-        """Read a trajectory CSV; velocities and accelerations come from a C2 spline of the positions."""
+        """Read a trajectory CSV; velocities and accelerations come from a C2 spline of the positions
+        (four rows or more; with fewer, the arms stop at every sample). Caps: :data:`MAX_CSV_BYTES`,
+        :data:`MAX_ROWS`, :data:`MAX_DURATION`."""
         path = Path(path)
-        rows = list(csv.reader(read_user_text(path, "trajectory", "a trajectory CSV file").splitlines()))
+        text = read_user_text(path, "trajectory", "a trajectory CSV file", max_bytes=MAX_CSV_BYTES)
+        try:
+            rows = list(csv.reader(text.splitlines()))
+        except csv.Error as exc:
+            raise InputError(f"{path}: not valid CSV ({exc})") from None
         expected = ["t", *joint_names(), *GRIPPER_COLUMNS]
         if not rows or [c.strip() for c in rows[0]] != expected:
             got = rows[0] if rows else []
             raise InputError(f"{path}: header must be {','.join(expected)}; got {','.join(got)[:200]}")
-        try:
-            data = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
-        except ValueError as exc:
-            raise InputError(f"{path}: every value must be a number: {exc}") from exc
-        if data.ndim != 2 or data.shape[1] != len(expected) or len(data) == 0:
-            raise InputError(f"{path}: expected rows of {len(expected)} numbers")
+        body = [(lineno, r) for lineno, r in enumerate(rows[1:], start=2) if any(c.strip() for c in r)]
+        if not body:
+            raise InputError(f"{path}: no sample rows after the header; give at least one row of {len(expected)} numbers")
+        if len(body) > MAX_ROWS:
+            raise InputError(f"{path}: {len(body)} rows, more than the cap of {MAX_ROWS:,} rows (docs/limits.md)")
+        data = np.empty((len(body), len(expected)))
+        for k, (lineno, r) in enumerate(body):
+            if len(r) != len(expected):
+                raise InputError(f"{path} line {lineno}: {len(r)} values, but the header has {len(expected)} columns")
+            try:
+                data[k] = [float(v) for v in r]
+            except ValueError:
+                bad = next(v for v in r if not _is_number(v))
+                raise InputError(f"{path} line {lineno}: {_shown(bad)} is not a number") from None
+            if not np.all(np.isfinite(data[k])):
+                raise InputError(f"{path} line {lineno}: contains NaN or infinity")
         t, q, grip = data[:, 0], data[:, 1:15], data[:, 15:17]
-        if not np.all(np.isfinite(data)):
-            raise InputError(f"{path}: contains NaN or infinity")
         if len(t) > 1 and np.any(np.diff(t) <= 0):
-            raise InputError(f"{path}: times must increase strictly")
+            k = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+            raise InputError(f"{path} line {body[k][0]}: times must increase strictly (t = {t[k]:.9g} s after "
+                             f"{t[k - 1]:.9g} s)")
+        if t[-1] - t[0] > MAX_DURATION:
+            raise InputError(f"{path}: spans {t[-1] - t[0]:.6g} s, more than the cap of {MAX_DURATION:g} s "
+                             "(docs/limits.md); split it into shorter trajectories")
         if len(t) < 4:
             zeros = np.zeros_like(q)
             return cls(t, q, zeros, zeros, grip)
         spline = CubicSpline(t, q, axis=0, bc_type="clamped")
         return cls(t, q, spline(t, 1), spline(t, 2), grip)
+
+
+def _is_number(v: str) -> bool:
+    try:
+        float(v)
+    except ValueError:
+        return False
+    return True
+
+
+def _shown(v: str, limit: int = 40) -> str:
+    r = repr(v.strip())
+    return r if len(r) <= limit else r[: limit - 4] + "...'"
 
 
 def hold(q: np.ndarray, duration: float, gripper: np.ndarray | None = None, rate: float = DEFAULT_RATE) -> Trajectory:

@@ -11,7 +11,10 @@ extremes) and exits 0 when the run completed, 3 when it stopped (unexpected cont
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
+import os
 import sys
 from pathlib import Path
 
@@ -24,39 +27,124 @@ def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return scene.SceneConfig(model=args.model, visual_meshes=args.meshes, shadows=args.shadows)
 
 
+#: Video frame limits (docs/limits.md): pixels per camera and frames per second.
+VIDEO_WIDTH = (64, 1280)
+VIDEO_HEIGHT = (64, 960)
+VIDEO_FPS = (1, 60)
+
+
 def cmd_scene(args: argparse.Namespace) -> int:
+    from lattebot import outputs
     from lattebot.sim import scene
 
+    out = outputs.output_file(args.out, "scene --out", suffixes=(".xml", ".mjcf"))
     xml = scene.build_mjcf(_config(args))
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(xml)
+    outputs.write_text(out, xml)
     print(f"wrote {out} ({len(xml)} bytes); open it with `python -m mujoco.viewer --mjcf {out}`")
     return 0
 
 
+def _check_sim_args(args: argparse.Namespace) -> None:
+    from lattebot import outputs
+    from lattebot.errors import InputError
+
+    for name, value, (lo, hi) in (("--width", args.width, VIDEO_WIDTH), ("--height", args.height, VIDEO_HEIGHT),
+                                  ("--fps", args.fps, VIDEO_FPS)):
+        if not lo <= value <= hi:
+            raise InputError(f"{name} must be {lo} to {hi}, got {outputs.shown(value)}")
+    if not (math.isfinite(args.contact_limit) and 0 < args.contact_limit <= 1e6):
+        raise InputError(f"--contact-limit must be a force above 0 and at most 1e6 N, got {outputs.shown(args.contact_limit)}")
+    if args.video is not None:
+        outputs.output_file(args.video, "--video", suffixes=(".mp4",))
+    if args.report is not None:
+        outputs.output_file(args.report, "--report", suffixes=(".json",))
+    if args.video is not None and args.report is not None and \
+            os.path.abspath(args.video) == os.path.abspath(args.report):
+        raise InputError("--video and --report name the same file")
+
+
+def _check_poses(traj) -> None:  # type: ignore[no-untyped-def]
+    """Refuse a trajectory that starts or ends with the arms inside each other, the table or the
+    body, before anything moves. Arm-arm and table pairs use the planner's clearance model at
+    contact (what ``lattebot plan`` refuses). The workcell ignores the torso for distal links (its
+    convex hull would swallow the ready pose), and the planner's convex body parts over-fill the
+    concave torso, so a body overlap found by the planner's model is confirmed on the torso mesh
+    itself (points of the link's surface inside it)."""
+    from lattebot.errors import InputError
+    from lattebot.motion.collision import CollisionModel
+
+    cm = CollisionModel()
+    for label, k in (("starts", 0), ("ends", len(traj.t) - 1)):
+        q = traj.q[k:k + 1]
+        d = cm.distances(q)
+        hits = sorted((float(v[0]), p) for p, v in d.items() if v[0] < 0.0)
+        for depth, pair in hits:
+            if pair.endswith("/ yumi_body") and not _inside_body(cm, q[0], pair.split(" / ")[0]):
+                continue
+            raise InputError(f"the trajectory {label} in collision (t={traj.t[k]:.3f} s): {pair} overlap by "
+                             f"{-depth * 1000:.1f} mm; give a pose clear of the body, the table and the other arm")
+
+
+def _inside_body(cm, q14, link: str) -> bool:  # type: ignore[no-untyped-def]
+    """Whether any surface point of ``link`` (ABB link 4..7 or gripper_<s>) at q14 lies inside the
+    torso's collision mesh (ray-crossing parity)."""
+    import numpy as np
+
+    from lattebot.motion.trajectory import arm_slice
+    from lattebot.robot import yumi
+    from lattebot.robot.description import load_description
+    from lattebot.robot.mesh import load_stl_triangles
+
+    side = "left" if link.endswith("_l") else "right"
+    frame, pts = next((f, p) for n, f, p in cm.surfaces[side] if n == link)
+    T = yumi.arm(side).fk(q14[arm_slice(side)], frame=frame)
+    world = pts @ T[:3, :3].T + T[:3, 3]
+    tri = load_stl_triangles(load_description().links["yumi_body"].collision_mesh)
+    d = np.array([0.8, 0.5, 0.3]) / np.linalg.norm([0.8, 0.5, 0.3])  # a direction no face is parallel to
+    v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    h = np.cross(d, e2)
+    a = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(a) > 1e-12
+    v0, e1, e2, h, a = v0[ok], e1[ok], e2[ok], h[ok], a[ok]
+    s = world[:, None, :] - v0[None]
+    u = np.einsum("nij,ij->ni", s, h) / a
+    qv = np.cross(s, e1[None])
+    v = (qv @ d) / a
+    t = np.einsum("ij,nij->ni", e2, qv) / a
+    crossings = ((u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)).sum(axis=1)
+    return bool(np.any(crossings % 2 == 1))
+
+
 def cmd_sim(args: argparse.Namespace) -> int:
+    from lattebot import outputs
     from lattebot.motion.trajectory import Trajectory
     from lattebot.sim import render, run, scene
 
+    _check_sim_args(args)
     traj = Trajectory.from_csv(args.trajectory)
+    config = run.RunConfig(contact_limit=args.contact_limit)
+    run.check_trajectory(traj, config.limit_tolerance)
+    run.check_commanded(traj.sample(config.rate) if len(traj.t) > 1 else traj, config.rate, config.limit_tolerance)
+    _check_poses(traj)
+    for path in (args.video, args.report):  # a failed run leaves no old video or report behind
+        if path is not None:
+            outputs.remove_owned(Path(path).parent, [Path(path).name])
     cell = scene.Workcell.build(_config(args))
-    writer = None
-    if args.video:
-        writer = render.VideoWriter(cell, args.video, tuple(args.camera or ["front", "overhead"]),
-                                    args.width, args.height, args.fps, shadows=args.shadows)
-    try:
-        result = run.execute(cell, traj, run.RunConfig(contact_limit=args.contact_limit), on_setpoint=writer)
-    finally:
-        if writer is not None:
-            writer.close()
+    with contextlib.ExitStack() as stack:
+        writer = None
+        if args.video:
+            tmp = stack.enter_context(outputs.atomic_path(args.video))
+            writer = render.VideoWriter(cell, tmp, tuple(args.camera or ["front", "overhead"]),
+                                        args.width, args.height, args.fps, shadows=args.shadows)
+            stack.callback(writer.close)  # runs before the rename: the video is complete first
+        result = run.execute(cell, traj, config, on_setpoint=writer)
     report = result.summary()
     report["ft_max_force_N"] = {s: float(abs(result.ft_force[:, i]).max()) for i, s in enumerate(("left", "right"))}
     if writer is not None:
-        report["video"] = str(writer.path)
+        report["video"] = str(args.video)
         report["video_frames"] = writer.frames
     if args.report:
-        Path(args.report).write_text(json.dumps(report, indent=2))
+        outputs.write_text(args.report, json.dumps(report, indent=2))
     print(json.dumps(report, indent=2))
     if not result.completed:
         print(f"stopped: {result.stop_reason}", file=sys.stderr)
@@ -75,7 +163,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 def add_parsers(subparsers) -> None:  # type: ignore[no-untyped-def]
     """Add ``scene`` and ``sim`` to the lattebot CLI's subparsers."""
     p = subparsers.add_parser("scene", help="write the generated MuJoCo workcell (MJCF)")
-    p.add_argument("--out", required=True, help="output .xml path")
+    p.add_argument("--out", required=True, help="output .xml file (replaced atomically)")
     _common(p)
     p.set_defaults(func=cmd_scene)
 
@@ -84,12 +172,12 @@ def add_parsers(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument("--video", help="write an MP4 of the run here")
     p.add_argument("--camera", action="append", choices=["front", "overhead"],
                    help="camera(s) for the video, side by side (default: front and overhead)")
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--fps", type=int, default=25)
+    p.add_argument("--width", type=int, default=640, help="video width per camera, 64..1280 px (default 640)")
+    p.add_argument("--height", type=int, default=480, help="video height, 64..960 px (default 480)")
+    p.add_argument("--fps", type=int, default=25, help="video frames per second, 1..60 (default 25)")
     p.add_argument("--contact-limit", type=float, default=15.0,
                    help="unexpected-contact normal force that stops the arms (N)")
-    p.add_argument("--report", help="also write the JSON report to this path")
+    p.add_argument("--report", help="also write the JSON report to this .json file (checked before the run)")
     _common(p)
     p.set_defaults(func=cmd_sim)
 

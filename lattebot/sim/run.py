@@ -33,6 +33,13 @@ GRIP_COMMAND = 0.0005
 SQUEEZE_TARGET = -0.02
 #: Joint speeds above this (rad/s) mean the simulation ran away.
 RUNAWAY_SPEED = 50.0
+#: A run refuses setpoints that accelerate a joint faster than this many times the planner's default
+#: acceleration limit (motion/limits.py: full speed in 0.4 s, so here full speed in 40 ms). ABB does not
+#: publish YuMi's acceleration limits; the planner's are deliberately gentle, and the sim's own quintic
+#: moves (grasp.joint_move) reach up to about 4.4 times them on short moves.
+ACCELERATION_FACTOR = 10.0
+#: Longest trajectory a run accepts (s): 250 Hz setpoints for 15 minutes (docs/limits.md).
+MAX_RUN_DURATION = 900.0
 
 
 @dataclass(frozen=True)
@@ -230,6 +237,53 @@ def check_trajectory(traj: Trajectory, tol: float = 1e-6) -> None:
                               f"rad/s, above its limit {vmax[j]:.3f} rad/s")
     if np.any(traj.gripper < -tol) or np.any(traj.gripper > 0.025 + tol):
         raise InputError("trajectory gripper openings must be 0..0.025 m")
+    if traj.duration > MAX_RUN_DURATION:
+        raise InputError(f"trajectory lasts {traj.duration:.6g} s, more than the {MAX_RUN_DURATION:g} s cap on one "
+                         "run (docs/limits.md); split it")
+
+
+def check_commanded(sp: Trajectory, rate: float, tol: float = 1e-6) -> None:
+    """Refuse setpoints that the servos would have to follow faster than a joint's velocity or
+    acceleration limit, judged from the positions and times themselves (any number of rows).
+
+    ``sp`` are the setpoints as :func:`execute` sends them, one every ``1/rate`` s, starting and
+    ending at rest (the servos hold still before and after). Per period: the mean velocity
+    ``dq / h`` must stay within the velocity limit and the mean acceleration ``d(qd) / h`` within
+    :data:`ACCELERATION_FACTOR` times the planner's acceleration limit; both are lower
+    bounds of the peaks the servos see, so a trajectory within its limits always passes.
+    """
+    from lattebot.motion.limits import default_limits
+
+    lim = default_limits()
+    names = [n for s in SIDES for n in _joint_names(s)]
+    h = 1.0 / rate
+    if len(sp.t) < 2:
+        return
+    mean_v = np.diff(sp.q, axis=0) / h
+    bad = np.argwhere(np.abs(mean_v) > lim.velocity * (1 + 1e-3) + tol)
+    if len(bad):
+        k, j = bad[0]
+        raise JointLimitError(
+            f"trajectory moves {names[j]} by {sp.q[k + 1, j] - sp.q[k, j]:+.4g} rad between t={sp.t[k]:.4f} s and "
+            f"{sp.t[k + 1]:.4f} s: {abs(mean_v[k, j]):.4g} rad/s, above its {lim.velocity[j]:.3f} rad/s limit; "
+            "slow it down (lattebot plan makes moves within the limits)")
+    qd = np.vstack([np.zeros(14), sp.qd[1:], np.zeros(14)])  # the servos start and end at rest
+    mean_a = np.diff(qd, axis=0) / h
+    amax = lim.acceleration * ACCELERATION_FACTOR
+    bad = np.argwhere(np.abs(mean_a) > amax * (1 + 1e-3) + tol)
+    if len(bad):
+        k, j = bad[0]
+        t = sp.t[min(int(k), len(sp.t) - 1)]
+        raise JointLimitError(
+            f"trajectory accelerates {names[j]} at {abs(mean_a[k, j]):.4g} rad/s^2 near t={t:.4f} s, above its "
+            f"{amax[j]:.3f} rad/s^2 cap ({ACCELERATION_FACTOR:g} x the planner's limit, docs/limits.md); give it more time "
+            "(lattebot plan makes moves within the limits)")
+
+
+def _joint_names(side: str) -> tuple[str, ...]:
+    from lattebot.robot import yumi
+
+    return yumi.arm(side).joint_names
 
 
 class _Recorder:
@@ -301,6 +355,8 @@ def execute(cell: Workcell, traj: Trajectory, config: RunConfig | None = None,
     Returns a :class:`RunResult`; never raises on physics."""
     config = config or RunConfig()
     check_trajectory(traj, config.limit_tolerance)
+    sp = traj.sample(config.rate) if len(traj.t) > 1 else traj
+    check_commanded(sp, config.rate, config.limit_tolerance)
     if start == "teleport":
         cell.set_arm_q(traj.q[0])
         cell.data.ctrl[cell.finger_actuators[:, 0]] = finger_targets(traj.gripper[0])
@@ -311,7 +367,6 @@ def execute(cell: Workcell, traj: Trajectory, config: RunConfig | None = None,
             raise InputError(f"trajectory starts {err:.4f} rad from the measured arm pose (more than 1 mrad)")
     else:
         raise InputError(f"start must be 'teleport' or 'measured', got {start!r}")
-    sp = traj.sample(config.rate) if len(traj.t) > 1 else traj
     servo = Servo(cell, config.rate)
     servo.reset_to_measured()
     servo.q_ref = sp.q[0].copy()
@@ -319,10 +374,16 @@ def execute(cell: Workcell, traj: Trajectory, config: RunConfig | None = None,
     rec = _Recorder(len(sp.t) + hold_n + 1)
     contacts: list[ContactEvent] = []
     t0 = float(cell.data.time)
-    rec.add(cell, t0, sp.q[0], sp.gripper[0], 0.0)
     completed, reason, stable = True, None, True
+    worst, over = unexpected_contacts(cell, config.contact_limit) if start == "teleport" else (0.0, [])
+    rec.add(cell, t0, sp.q[0], sp.gripper[0], worst)
+    if over:  # placed in contact: nothing may move from there
+        contacts.extend(ContactEvent(t0, a, b, f) for a, b, f in over)
+        if config.stop_on_contact:
+            a, b, f = max(over, key=lambda x: x[2])
+            completed, reason = False, f"unexpected contact at the start: {a} touches {b} with {f:.1f} N"
     period = 1.0 / config.rate
-    for k in range(1, len(sp.t)):
+    for k in range(1, len(sp.t) if completed else 0):
         servo.period(sp.q[k], sp.qd[k], sp.qdd[k], finger_targets(sp.gripper[k]))
         t = t0 + k * period
         ok, why = _healthy(cell)
@@ -346,7 +407,7 @@ def execute(cell: Workcell, traj: Trajectory, config: RunConfig | None = None,
         for i in range(hold_n):
             servo.period(servo.q_ref, np.zeros(14), np.zeros(14))
             ok, why = _healthy(cell)
-            worst, _ = unexpected_contacts(cell, config.contact_limit)
+            worst, over = unexpected_contacts(cell, config.contact_limit)
             t = float(cell.data.time)
             rec.add(cell, t, servo.q_ref, sp.gripper[-1], worst)
             if on_setpoint is not None:
@@ -354,6 +415,12 @@ def execute(cell: Workcell, traj: Trajectory, config: RunConfig | None = None,
             if not ok:
                 stable, completed, reason = False, False, why
                 break
+            if over and completed:
+                contacts.extend(ContactEvent(t, a, b, f) for a, b, f in over)
+                if config.stop_on_contact:
+                    a, b, f = max(over, key=lambda x: x[2])
+                    completed = False
+                    reason = f"unexpected contact during the final hold: {a} touched {b} with {f:.1f} N at t={t - t0:.3f} s"
     return rec.result(contacts, completed, reason, stable)
 
 
