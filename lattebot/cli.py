@@ -9,16 +9,26 @@ Frames: poses are in ``yumi_body`` (the robot base); ``flange`` is ABB tool0 (UR
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
-from pathlib import Path
+import warnings
 from typing import Sequence
 
 import numpy as np
 
-from lattebot.errors import LattebotError
+from lattebot.errors import InputError, LattebotError
 
 FRAMES_HELP = __doc__.split("\n\n", 1)[1]
+#: Largest position a pose argument may name (m from yumi_body); YuMi reaches about 0.6 m.
+MAX_POSITION = 10.0
+#: The files each command owns in its --out folder (removed at the start of a run, written atomically).
+PLAN_FILES = ("trajectory.csv", "joints_left.png", "joints_right.png")
+WORKSPACE_FILES = ("workspace.png", "workspace_sections.png", "reachability.csv")
+DEMO_FILES = ("kinematics_demo.png",)
+#: Caps on ``lattebot workspace --samples`` (configurations per arm): docs/limits.md.
+WORKSPACE_SAMPLES = (100, 10_000_000)
 
 
 def _arm(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -44,6 +54,11 @@ def _pose_json(T: np.ndarray) -> dict:
 def cmd_fk(args: argparse.Namespace) -> int:
     arm = _arm(args)
     q = np.array(args.q, dtype=float)
+    if not np.all(np.isfinite(q)):
+        raise InputError("joint angles must be finite numbers (rad)")
+    if np.any(np.abs(q) > 100.0):
+        raise InputError(f"joint angles must be radians within +-100 (the limits are within +-{np.abs(arm.upper).max():.2f}); "
+                         "degrees given?")
     if not arm.within_limits(q):
         bad = [n for n, v, lo, hi in zip(arm.joint_names, q, arm.lower, arm.upper) if not lo <= v <= hi]
         print(f"warning: outside joint limits: {', '.join(bad)}", file=sys.stderr)
@@ -65,46 +80,66 @@ def _margin(arm, Q: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
     return np.minimum(Q - arm.lower, arm.upper - Q).min(axis=1)
 
 
+def _pose(values: Sequence[float], what: str) -> np.ndarray:
+    """4x4 pose from a user's X Y Z QW QX QY QZ: finite position within 10 m, unit quaternion
+    (normalised with a note if it is off by more than 1e-6, refused beyond 1 %)."""
+    from lattebot.robot.geometry import pose_matrix, unit_quaternion
+
+    v = np.array(values, dtype=float)
+    if not np.all(np.isfinite(v[:3])) or np.any(np.abs(v[:3]) > MAX_POSITION):
+        raise InputError(f"{what} position must be finite metres within +-{MAX_POSITION:g} m of yumi_body")
+    quat, note = unit_quaternion(v[3:], f"{what} quaternion")
+    if note:
+        print(f"note: {note}", file=sys.stderr)
+    return pose_matrix(v[:3], quat)
+
+
 def cmd_ik(args: argparse.Namespace) -> int:
-    from lattebot.robot.geometry import pose_matrix
+    from lattebot.robot.geometry import check_arm_angle
 
     arm = _arm(args)
-    pose = np.array(args.pose, dtype=float)
-    T = pose_matrix(pose[:3], pose[3:])
+    T = _pose(args.pose, "--pose")
+    psi = None if args.psi is None else check_arm_angle(args.psi, "--psi (the arm angle)")
     out: dict = {"arm": args.arm, "model": args.model, "frame": args.frame, "joint_names": list(arm.joint_names)}
-    if args.psi is not None:
-        sols = arm.ik_solutions(T, args.psi, frame=args.frame)
-        out["arm_angle_rad"] = args.psi
+    if psi is not None:
+        sols = arm.ik_solutions(T, psi, frame=args.frame)
+        out["arm_angle_rad"] = psi
         out["solutions"] = [
             {"q_rad": q.tolist(), "residual": float(r), "near_singular": bool(s), "limit_margin_rad": float(m)}
             for q, r, s, m in zip(sols.q, sols.residual, sols.near_singular, _margin(arm, sols.q))
         ]
     else:
         feasible, best = [], None
-        for psi in np.deg2rad(np.arange(-180, 180, 5.0)):
-            Q = arm.ik(T, psi, frame=args.frame)
+        for a in np.deg2rad(np.arange(-180, 180, 5.0)):
+            Q = arm.ik(T, a, frame=args.frame)
             if len(Q):
-                feasible.append(round(float(np.rad2deg(psi)), 1))
+                feasible.append(round(float(np.rad2deg(a)), 1))
                 m = _margin(arm, Q)
                 k = int(np.argmax(m))
                 if best is None or m[k] > best[2]:
-                    best = (float(psi), Q[k], float(m[k]))
+                    best = (float(a), Q[k], float(m[k]))
         out["feasible_arm_angles_deg"] = feasible
         out["best"] = None if best is None else {
             "arm_angle_rad": best[0], "q_rad": best[1].tolist(), "limit_margin_rad": best[2]}
     print(json.dumps(out, indent=2))
-    return 0 if out.get("solutions", out.get("best")) else 1
+    if not out.get("solutions", out.get("best")):
+        where = f"at arm angle {psi:.4g} rad" if psi is not None else "at any arm angle (every 5 deg tried)"
+        print(f"lattebot ik: no solution inside the joint limits {where}; try another arm angle, "
+              "orientation or position (lattebot reach X Y Z shows what each arm can reach)", file=sys.stderr)
+        return 2
+    return 0
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """Kinematics demo: both arms reach a cup pose above the table, every arm angle, with a figure."""
     from tqdm import tqdm
 
+    from lattebot import outputs
     from lattebot.report.kinematics_figure import plot_arms
     from lattebot.robot import yumi
 
-    out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = outputs.output_dir(args.out)
+    outputs.remove_owned(out_dir, DEMO_FILES)
     rows, shown = [], {}
     for side, y in (("left", 0.15), ("right", -0.15)):
         arm = yumi.arm(side)
@@ -128,85 +163,118 @@ def cmd_demo(args: argparse.Namespace) -> int:
               f"q = {np.round(q, 3).tolist()}")
     n = {s: sum(1 for r in rows if r[0] == s) for s in ("left", "right")}
     print(f"solutions over 180 arm angles: left {n['left']}, right {n['right']}")
-    path = plot_arms({s: v[0] for s, v in shown.items()}, out_dir / "kinematics_demo.png")
+    path = out_dir / DEMO_FILES[0]
+    with outputs.atomic_path(path) as tmp:
+        plot_arms({s: v[0] for s, v in shown.items()}, tmp)
     print(f"wrote {path}")
     return 0
 
 
 def _config(text: str, what: str) -> np.ndarray:
     """14 joint angles from 'home' or 14 comma- or space-separated numbers (rad)."""
-    from lattebot.errors import InputError
+    from lattebot import outputs
     from lattebot.robot import yumi
 
     if text.strip().lower() == "home":
         return np.concatenate([yumi.HOME["left"], yumi.HOME["right"]])
-    try:
-        values = np.array([float(v) for v in text.replace(",", " ").split()])
-    except ValueError as exc:
-        raise InputError(f"{what} must be 'home' or 14 numbers (rad), left arm then right: {exc}") from exc
-    if values.shape != (14,):
+    parts = text.replace(",", " ").split()
+    values = []
+    for v in parts:
+        try:
+            values.append(float(v))
+        except ValueError:
+            raise InputError(f"{what} must be 'home' or 14 numbers (rad), left arm then right; "
+                             f"{outputs.shown(v, 30)} is not a number") from None
+    if len(values) != 14:
         raise InputError(f"{what} must be 'home' or 14 numbers (rad), left arm then right; got {len(values)}")
-    return values
+    q = np.array(values)
+    if not np.all(np.isfinite(q)):
+        raise InputError(f"{what} must be finite numbers (rad)")
+    return q
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    from lattebot import outputs
     from lattebot.motion.cartesian import move_to_pose
+    from lattebot.motion.limits import check_speed
     from lattebot.motion.planner import plan_joint_move, verify
     from lattebot.motion.trajectory import arm_slice
     from lattebot.report.trajectory_plots import plot_arm
-    from lattebot.robot.geometry import pose_matrix
 
+    if args.line and args.to is not None:
+        raise InputError("give either --to CONFIG (a joint move) or --line X Y Z QW QX QY QZ (a straight-line move), "
+                         "not both")
+    if not args.line and args.to is None:
+        raise InputError("give --to CONFIG for a joint move or --line X Y Z QW QX QY QZ for a Cartesian move")
+    check_speed(args.speed)
     start = _config(args.from_, "--from")
-    if args.line:
-        T = pose_matrix(np.array(args.line[:3]), np.array(args.line[3:]))
+    goal = None if args.line else _config(args.to, "--to")
+    T = _pose(args.line, "--line") if args.line else None
+    out = outputs.output_dir(args.out)
+    outputs.remove_owned(out, PLAN_FILES)
+    if T is not None:
         other = "right" if args.arm == "left" else "left"
         traj = move_to_pose(args.arm, start[arm_slice(args.arm)], T, q_other=start[arm_slice(other)],
                             speed=args.speed)
     else:
-        if args.to is None:
-            from lattebot.errors import InputError
-
-            raise InputError("give --to CONFIG for a joint move or --line X Y Z QW QX QY QZ for a Cartesian move")
-        traj = plan_joint_move(start, _config(args.to, "--to"), speed=args.speed, synchronize=not args.independent)
-    out = Path(args.out)
+        traj = plan_joint_move(start, goal, speed=args.speed, synchronize=not args.independent)
+    violations = verify(traj)
+    if violations:  # the planner never returns one; if it ever did, nothing is written
+        raise InputError(f"the planned move fails its own check: {violations[0]}")
     traj.to_csv(out / "trajectory.csv")
     for side in ("left", "right"):
-        plot_arm(traj, side, out / f"joints_{side}.png")
-    violations = verify(traj)
-    print(json.dumps({"duration_s": traj.duration, "samples": len(traj.t), "violations": [str(v) for v in violations],
-                      "files": [str(out / n) for n in ("trajectory.csv", "joints_left.png", "joints_right.png")]},
-                     indent=2))
-    return 0 if not violations else 1
+        with outputs.atomic_path(out / f"joints_{side}.png") as tmp:
+            plot_arm(traj, side, tmp)
+    print(json.dumps({"duration_s": traj.duration, "samples": len(traj.t), "violations": [],
+                      "files": [str(out / n) for n in PLAN_FILES]}, indent=2))
+    return 0
 
 
 def cmd_reach(args: argparse.Namespace) -> int:
     from lattebot.motion.workspace import reach
 
     out = []
+    p = np.array([args.x, args.y, args.z])
+    if not np.all(np.isfinite(p)) or np.any(np.abs(p) > MAX_POSITION):
+        raise InputError(f"X Y Z must be finite metres within +-{MAX_POSITION:g} m of yumi_body")
     for side in ("left", "right"):
-        r = reach(side, np.array([args.x, args.y, args.z]), upright=args.upright)
+        r = reach(side, p, upright=args.upright, clearance=True)
         out.append({"arm": side, "reachable": r.reachable,
+                    "blocked_by": r.blocked_by,
                     "limit_margin_deg": None if not r.reachable else round(float(np.rad2deg(r.margin)), 2),
                     "arm_angle_deg": None if r.psi is None else round(float(np.rad2deg(r.psi)), 1),
                     "yaw_deg": None if r.yaw is None else round(float(np.rad2deg(r.yaw)), 1),
                     "sigma_min": r.sigma_min, "q_rad": None if r.q is None else r.q.tolist()})
     print(json.dumps({"tcp_position_m": [args.x, args.y, args.z], "upright": args.upright, "arms": out}, indent=2))
-    return 0 if any(a["reachable"] for a in out) else 1
+    if not any(a["reachable"] for a in out):
+        why = "; ".join(f"{a['arm']} arm: {a['blocked_by'] or 'out of reach or joint limits'}" for a in out)
+        print(f"lattebot reach: no arm can put its TCP there clear of the body and the table ({why})", file=sys.stderr)
+        return 2
+    return 0
 
 
 def cmd_workspace(args: argparse.Namespace) -> int:
     from lattebot.motion.workspace import sample_pointing_down, sample_workspace, voxel_table
     from lattebot.report.workspace_figures import plot_sections, plot_views
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from lattebot import outputs
+
+    lo, hi = WORKSPACE_SAMPLES
+    if not lo <= args.samples <= hi:
+        raise InputError(f"--samples must be {lo:,} to {hi:,} configurations per arm (the cap, docs/limits.md), "
+                         f"got {outputs.shown(args.samples)}")
+    out = outputs.output_dir(args.out)
+    outputs.remove_owned(out, WORKSPACE_FILES)
     samples = [sample_workspace(side, args.samples, progress=True) for side in ("left", "right")]
     down = {side: sample_pointing_down(side, args.samples // 4) for side in ("left", "right")}
-    plot_views(samples, out / "workspace.png")
-    plot_sections(down, out / "workspace_sections.png")
+    with outputs.atomic_path(out / "workspace.png") as tmp:
+        plot_views(samples, tmp)
+    with outputs.atomic_path(out / "workspace_sections.png") as tmp:
+        plot_sections(down, tmp)
     table, columns = voxel_table(samples)
-    np.savetxt(out / "reachability.csv", table, delimiter=",", header=",".join(columns), comments="",
-               fmt=["%.3f"] * 3 + ["%d"] * (len(columns) - 3))
+    with outputs.atomic_path(out / "reachability.csv") as tmp:
+        np.savetxt(tmp, table, delimiter=",", header=",".join(columns), comments="",
+                   fmt=["%.3f"] * 3 + ["%d"] * (len(columns) - 3))
     summary = {s.side: {"samples": len(s.positions), "pointing_down_fraction": float(s.pointing_down.mean()),
                         "tcp_extent_m": [s.positions.min(0).round(3).tolist(), s.positions.max(0).round(3).tolist()]}
                for s in samples}
@@ -290,12 +358,38 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status: 0 done, 2 bad input (one line on stderr),
+    3 a run that stopped safely (sim, brew)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    with warnings.catch_warnings(record=True) as caught:
+        # NumPy's RuntimeWarnings (overflow in a hostile input, say) are kept back: shown after a
+        # successful run, dropped when the input is refused with its one-line error.
+        warnings.simplefilter("always", RuntimeWarning)
+        code = _run(args)
+    for w in caught:
+        if not issubclass(w.category, RuntimeWarning) or code == 0:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    return code
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.func(args))
     except LattebotError as exc:
         print(f"lattebot {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except RecursionError:
+        print(f"lattebot {args.command}: error: the input is nested too deeply (docs/limits.md lists the caps)",
+              file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # `lattebot ik ... | head`: the reader left; nothing to report
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")
+        return 0
+    except OSError as exc:
+        where = f" {exc.filename!r}" if exc.filename else ""
+        print(f"lattebot {args.command}: error: cannot write or read{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
 
 

@@ -78,7 +78,7 @@ def output_dir(path: str | os.PathLike[str] | None, what: str = "--out") -> Path
     s = shown(str(path))
     if os.path.lexists(p) and not p.is_dir():
         kind = "a symlink" if p.is_symlink() else ("a file" if p.is_file() else "not a folder")
-        raise InputError(f"{what} {s} exists and is {kind}; give a folder (it is created if needed)")
+        raise InputError(f"{what} {s} exists and is {kind}, not a directory; give a folder (it is created if needed)")
     _writable_ancestor(p, what, s)
     return p
 

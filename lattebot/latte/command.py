@@ -13,6 +13,9 @@ import sys
 from lattebot.errors import InputError
 from lattebot.latte.patterns import PATTERNS
 
+#: ``--grid`` range (docs/limits.md): 2048 took five minutes for one latte.
+GRID_RANGE = (32, 1024)
+
 DESCRIPTION = """\
 Simulate pouring a latte and write latte.png, foam.npy, latte.json, pour.csv (and
 pour.mp4 when imageio-ffmpeg is installed) into --out.  Pour a named pattern, your own
@@ -29,7 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     src.add_argument("--program", metavar="FILE.csv", help="a pour program CSV")
     src.add_argument("--svg", metavar="FILE", help="an SVG file, or a polyline text file ('x y' per line)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
-    p.add_argument("--grid", type=int, default=256, metavar="N", help="surface grid size N x N (default 256)")
+    p.add_argument("--grid", type=int, default=256, metavar="N",
+                   help=f"surface grid size N x N, even, {GRID_RANGE[0]}..{GRID_RANGE[1]} (default 256; the run time "
+                        "grows about as N^3: 512 takes about 8 times as long as 256)")
     p.add_argument("--image-size", type=int, default=720, metavar="PX", help="latte.png size in pixels (>= 512)")
     vid = p.add_mutually_exclusive_group()
     vid.add_argument("--video", dest="video", action="store_true", default=None, help="require pour.mp4")
@@ -54,9 +59,20 @@ def build_program(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``lattebot pour`` for parsed ``args``; returns the exit code (0 on success)."""
+    from lattebot import outputs
     from lattebot.latte import output
 
+    lo, hi = GRID_RANGE
+    if not lo <= args.grid <= hi or args.grid % 2:
+        raise InputError(f"grid size (--grid) must be an even number from {lo} to {hi} (the cap, docs/limits.md; "
+                         f"256 is the default), got {outputs.shown(args.grid)}")
+    if not 512 <= args.image_size <= 4096:
+        raise InputError(f"image size (--image-size) must be 512 to 4096 px, got {outputs.shown(args.image_size)}")
+    outputs.output_dir(args.out)
     program, source = build_program(args)
+    if args.grid > 512 and not args.quiet:
+        print(f"note: a {args.grid} x {args.grid} grid takes about {(args.grid / 256) ** 3:.0f} times as long as "
+              "the default 256", file=sys.stderr)
     rec = output.pour(program, args.out, n=args.grid, source=source, video=args.video,
                       progress=not args.quiet, image_size=args.image_size)
     if not args.quiet:

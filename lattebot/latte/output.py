@@ -32,15 +32,8 @@ def video_available() -> bool:
     return True
 
 
-def _prepare_dir(out: str | Path) -> Path:
-    d = Path(out)
-    if d.exists() and not d.is_dir():
-        raise InputError(f"output path {str(d)!r} exists and is not a directory; give a directory for --out")
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create output directory {str(d)!r}: {exc.strerror}") from None
-    return d
+#: The files a pour owns in its output folder: removed at the start, each written atomically.
+POUR_FILES = ("latte.png", "foam.npy", "latte.json", "pour.csv", "pour.mp4")
 
 
 def summary(res: SurfaceResult, program: PourProgram, source: str) -> dict[str, Any]:
@@ -77,12 +70,18 @@ def pour(
     ``video``: True requires imageio + imageio-ffmpeg, None writes pour.mp4 when they are
     installed, False never.  Returns the latte.json record (with the files written).
     """
+    from lattebot import outputs
+
     if not isinstance(image_size, int) or image_size < 512 or image_size > 4096:
-        raise InputError(f"image size must be an integer from 512 to 4096 px, got {image_size!r}")
-    d = _prepare_dir(out)
+        raise InputError(f"image size must be an integer from 512 to 4096 px, got {outputs.shown(image_size)}")
+    if not isinstance(n, (int, np.integer)) or n < 32 or n % 2 or n > 2048:
+        raise InputError(f"grid size must be an even integer between 32 and 2048, got {outputs.shown(n)} "
+                         "(256 is the default)")
     want_video = video_available() if video is None else bool(video)
     if want_video and not video_available():
         raise InputError("pour.mp4 needs imageio and imageio-ffmpeg: pip install imageio imageio-ffmpeg (or drop --video)")
+    d = outputs.output_dir(out)
+    outputs.remove_owned(d, POUR_FILES)
     sim = SurfaceSim(n=n)
     frames: list[np.ndarray] = []
 
@@ -90,26 +89,29 @@ def pour(
         frames.append(render.render(s.foam, s.crema, s.milk_fine(), s.radius, s.cup.rim_radius, size=384))
 
     res = sim.run(program, progress=progress, on_frame=grab if want_video else None, frame_interval=1.0 / VIDEO_FPS)
+    rec = summary(res, program, source)
+    if not math.isfinite(rec["foam_on_surface_ml"]):
+        raise InputError("the simulation produced a non-finite result; please report this pour program")
     files = []
     img = render.render(res.foam, res.crema, res.milk, res.surface_radius, res.rim_radius, size=image_size)
-    render.save_png(d / "latte.png", img)
+    with outputs.atomic_path(d / "latte.png") as tmp:
+        render.save_png(tmp, img)
     files.append("latte.png")
-    np.save(d / "foam.npy", res.foam_fraction())
+    with outputs.atomic_path(d / "foam.npy") as tmp:
+        np.save(tmp, res.foam_fraction())
     files.append("foam.npy")
-    program.to_csv(d / "pour.csv")
+    outputs.write_text(d / "pour.csv", program.to_csv())
     files.append("pour.csv")
     if want_video and frames:
         import imageio.v2 as imageio
 
         frames.extend([frames[-1]] * VIDEO_FPS)  # hold the final picture for a second
-        with imageio.get_writer(d / "pour.mp4", fps=VIDEO_FPS, codec="libx264", quality=7,
-                                macro_block_size=16, ffmpeg_log_level="error") as w:
-            for f in frames:
-                w.append_data(f)
+        with outputs.atomic_path(d / "pour.mp4") as tmp:
+            with imageio.get_writer(tmp, fps=VIDEO_FPS, codec="libx264", quality=7,
+                                    macro_block_size=16, ffmpeg_log_level="error") as w:
+                for f in frames:
+                    w.append_data(f)
         files.append("pour.mp4")
-    rec = summary(res, program, source)
     rec["files"] = files + ["latte.json"]
-    (d / "latte.json").write_text(json.dumps(rec, indent=2) + "\n")
-    if not math.isfinite(rec["foam_on_surface_ml"]):
-        raise InputError("the simulation produced a non-finite result; please report this pour program")
+    outputs.write_text(d / "latte.json", json.dumps(rec, indent=2) + "\n")
     return rec

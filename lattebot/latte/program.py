@@ -34,6 +34,9 @@ MAX_OFFSET: float = 0.5
 MAX_FLOW: float = 200.0
 #: Largest cup tilt accepted (deg).
 MAX_TILT: float = 60.0
+#: Caps on a pour program file (docs/limits.md): bytes and sample rows.
+MAX_FILE_BYTES: int = 16 * 1024 * 1024
+MAX_SAMPLES: int = 200_000
 
 
 @dataclass(frozen=True)
@@ -125,10 +128,14 @@ class PourProgram:
         buf.write(",".join(names) + "\n")
         data = np.column_stack([getattr(self, n) for n in names])
         for row in data:
-            buf.write(",".join(f"{v:.6g}" if n != "t" else f"{v:.6f}" for n, v in zip(names, row)) + "\n")
+            # repr: the shortest text that reads back as the same float, so what is written reads back
+            # exactly (a fixed 6 decimals turned 1e-12 s steps into equal times).
+            buf.write(",".join(repr(float(v)) for v in row) + "\n")
         text = buf.getvalue()
         if path is not None:
-            Path(path).write_text(text)
+            from lattebot.outputs import write_text
+
+            write_text(path, text)
         return text
 
     @classmethod
@@ -161,6 +168,9 @@ class PourProgram:
             )
         if len(rows) < 3:
             raise InputError(f"{source} has {len(rows) - 1} sample row(s); a pour needs at least 2")
+        if len(rows) - 1 > MAX_SAMPLES:
+            raise InputError(f"{source} has {len(rows) - 1:,} sample rows, more than the cap of {MAX_SAMPLES:,} "
+                             "(docs/limits.md); 100 Hz is plenty")
         values: dict[str, list[float]] = {h: [] for h in header}
         for lineno, row in enumerate(rows[1:], start=2):
             if len(row) != len(header):
@@ -172,13 +182,14 @@ class PourProgram:
                 try:
                     v = float(cell.strip())
                 except ValueError:
+                    shown = repr(cell.strip()) if len(cell.strip()) <= 30 else repr(cell.strip()[:26]) + "..."
                     raise InputError(
-                        f"{source} line {lineno}: {name}={cell.strip()!r} is not a number; "
+                        f"{source} line {lineno}: {name}={shown} is not a number; "
                         "write plain decimal numbers such as 0.02"
                     ) from None
                 if not math.isfinite(v):
                     raise InputError(
-                        f"{source} line {lineno}: {name} is {cell.strip()}; every value must be a finite number"
+                        f"{source} line {lineno}: {name} is {v}; every value must be a finite number"
                     )
                 values[name].append(v)
         has_tilt = "cup_tilt" in header
@@ -196,7 +207,7 @@ class PourProgram:
     def read_csv(cls, path: str | Path) -> "PourProgram":
         """Read a program from a CSV file (see :meth:`from_csv_text`)."""
         p = Path(path)
-        text = read_user_text(p, "pour program", "the path of a CSV file")
+        text = read_user_text(p, "pour program", "the path of a CSV file", max_bytes=MAX_FILE_BYTES)
         return cls.from_csv_text(text, source=f"pour program {p.name!r}")
 
 
@@ -208,6 +219,8 @@ def _validate(c: dict[str, np.ndarray]) -> None:
             raise InputError(f"pour program column {name!r} has {arr.size} values but 't' has {n}; all columns need equal length")
     if n < 2:
         raise InputError(f"a pour program needs at least 2 samples, got {n}")
+    if n > MAX_SAMPLES:
+        raise InputError(f"a pour program may have at most {MAX_SAMPLES:,} samples (docs/limits.md), got {n:,}")
     for name, arr in c.items():
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:

@@ -105,6 +105,9 @@ class Reach:
     psi: float | None
     yaw: float | None
     sigma_min: float | None
+    #: With ``clearance``: when no collision-free solution was found but some in-limit ones were,
+    #: the pair that blocked the best of them (e.g. "gripper_r / yumi_body"), else None.
+    blocked_by: str | None = None
 
 
 def down_pose(position: np.ndarray, yaw: float) -> np.ndarray:
@@ -115,9 +118,14 @@ def down_pose(position: np.ndarray, yaw: float) -> np.ndarray:
     return T
 
 
-def reach(side: str, position: np.ndarray, upright: bool = True, yaw_steps: int = 12, psi_steps: int = 24) -> Reach:
+def reach(side: str, position: np.ndarray, upright: bool = True, yaw_steps: int = 12, psi_steps: int = 24,
+          clearance: bool = False) -> Reach:
     """Best way for ``side`` to reach ``position`` (3,) m in yumi_body; with ``upright`` the tool
-    points down and any yaw is allowed, otherwise any orientation of a coarse set is tried."""
+    points down and any yaw is allowed, otherwise any orientation of a coarse set is tried.
+
+    With ``clearance``, only solutions the planner would accept count: the arm clear of the body
+    (at contact) and of the table (by the planner's clearance), as :class:`CollisionModel` checks
+    them, with the other arm at home."""
     position = np.asarray(position, dtype=float)
     if position.shape != (3,) or not np.all(np.isfinite(position)):
         raise InputError(f"position must be three finite numbers (x, y, z in metres), got {position!r}")
@@ -133,22 +141,52 @@ def reach(side: str, position: np.ndarray, upright: bool = True, yaw_steps: int 
                 T[:3, :3] = rot(axis, angle)
                 T[:3, 3] = position
                 targets.append(T)
-    best = Reach(side, False, -np.inf, None, None, None, None)
+    found = []  # (q, psi, target index) of every in-limit solution
     for k, T in enumerate(targets):
         for psi in np.linspace(-np.pi, np.pi, psi_steps, endpoint=False):
             try:
                 Q = arm.ik(T, psi, frame="tcp")
             except UnreachableError:  # the wrist point is out of reach for this yaw
                 continue
-            if len(Q) == 0:
-                continue
-            margins = np.minimum(Q - arm.lower, arm.upper - Q).min(axis=1)
-            i = int(np.argmax(margins))
-            if margins[i] > best.margin:
-                sigma = float(np.linalg.svd(arm.jacobian(Q[i], frame="tcp"), compute_uv=False)[-1])
-                yaw = float(yaws[k]) if k < yaw_steps else None
-                best = Reach(side, True, float(margins[i]), Q[i], float(psi), yaw, sigma)
-    return best
+            found.extend((q, float(psi), k) for q in Q)
+    if not found:
+        return Reach(side, False, -np.inf, None, None, None, None)
+    Q = np.array([f[0] for f in found])
+    margins = np.minimum(Q - arm.lower, arm.upper - Q).min(axis=1)
+    blocked_by = None
+    if clearance:
+        free, worst = _clear_of_body_and_table(side, Q)
+        if not np.any(free):
+            blocked_by = worst[int(np.argmax(margins))]
+        margins = np.where(free, margins, -np.inf)
+    i = int(np.argmax(margins))
+    if not np.isfinite(margins[i]):
+        return Reach(side, False, -np.inf, None, None, None, None, blocked_by)
+    q, psi, k = found[i]
+    sigma = float(np.linalg.svd(arm.jacobian(q, frame="tcp"), compute_uv=False)[-1])
+    yaw = float(yaws[k]) if k < yaw_steps else None
+    return Reach(side, True, float(margins[i]), q, psi, yaw, sigma)
+
+
+def _clear_of_body_and_table(side: str, Q: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Which of the configurations Q (N, 7) of ``side`` the planner's clearance model accepts against
+    the body and the table (the other arm at home), and for each the pair closest to failing."""
+    from lattebot.motion.collision import CollisionModel
+    from lattebot.motion.trajectory import arm_slice
+
+    cm = CollisionModel()
+    q14 = np.tile(np.concatenate([yumi.HOME["left"], yumi.HOME["right"]]), (len(Q), 1))
+    q14[:, arm_slice(side)] = Q
+    own = set(cm.names[side])
+    margins, pairs = [], []
+    for pair, d in cm.distances(q14).items():
+        link, other = pair.split(" / ")
+        if link in own and other in ("yumi_body", "table"):
+            limit = 0.0 if other == "yumi_body" else cm.clearance
+            margins.append(d - limit)
+            pairs.append(pair)
+    m = np.stack(margins, axis=1)
+    return m.min(axis=1) >= 0.0, [pairs[j] for j in m.argmin(axis=1)]
 
 
 def voxel_table(samples: list[WorkspaceSample], voxel: float = 0.04) -> tuple[np.ndarray, list[str]]:

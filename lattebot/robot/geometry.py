@@ -85,6 +85,46 @@ def transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     return T
 
 
+#: A quaternion whose norm is off 1 by more than this is normalised, and the caller is told so.
+QUATERNION_NORM_TOL = 1e-6
+#: A quaternion whose norm is off 1 by more than this is refused (it is not a rotation typed with
+#: rounded digits but a different number).
+QUATERNION_NORM_REFUSE = 0.01
+
+
+def unit_quaternion(q: np.ndarray, what: str = "quaternion") -> tuple[np.ndarray, str | None]:
+    """Validate a user's (w, x, y, z) quaternion: finite, norm 1 within :data:`QUATERNION_NORM_TOL`
+    (returned as is), or within :data:`QUATERNION_NORM_REFUSE` (returned normalised, with a note to
+    show the user); anything else raises :class:`InputError`. Returns (unit quaternion, note)."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (4,):
+        raise InputError(f"{what} must be 4 numbers (w, x, y, z), got shape {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise InputError(f"{what} must be finite numbers (w, x, y, z)")
+    norm = math.hypot(*q.tolist())  # no overflow for huge entries, unlike sum of squares
+    if not math.isfinite(norm) or abs(norm - 1.0) > QUATERNION_NORM_REFUSE:
+        shown = f"{norm:.6g}" if math.isfinite(norm) else "too large to compute"
+        raise InputError(f"{what} (w, x, y, z) must have norm 1 (within {QUATERNION_NORM_REFUSE:g}); its norm is "
+                         f"{shown}. Divide it by its norm, e.g. 1 0 0 0 for no rotation")
+    unit = q / norm
+    if not np.all(np.isfinite(unit)):
+        raise InputError(f"{what} could not be normalised")
+    if abs(norm - 1.0) > QUATERNION_NORM_TOL:
+        return unit, f"{what} norm {norm:.9g} normalised to 1: {np.round(unit, 9).tolist()}"
+    return unit, None
+
+
+def check_arm_angle(psi: float, what: str = "arm angle") -> float:
+    """An arm angle in [-pi, pi] rad (a finite number); anything else raises :class:`InputError`
+    naming the wrapped value that would work."""
+    if not math.isfinite(psi):
+        raise InputError(f"{what} must be a finite number of radians in [-pi, pi]")
+    if abs(psi) > math.pi + 1e-12:
+        wrapped = f"; {psi:.6g} rad wraps to {float(wrap_to_pi(psi)):.6g}" if abs(psi) < 1e6 else ""
+        raise InputError(f"{what} must be in [-pi, pi] rad, got {psi:.6g}{wrapped}")
+    return float(psi)
+
+
 def pose_matrix(position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
     """4x4 pose from a position (m) and a (w, x, y, z) quaternion."""
     T = np.eye(4)
