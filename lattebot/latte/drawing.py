@@ -26,7 +26,9 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import defusedxml.ElementTree as SafeET
 import numpy as np
+from defusedxml import DefusedXmlException
 
 from lattebot.errors import InputError, read_user_text
 from lattebot.latte.patterns import BaseParams, _base, _Builder
@@ -36,7 +38,16 @@ from lattebot.latte.program import PourProgram
 Stroke = np.ndarray  # (k, 2) points, y up
 
 _NUM = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
-_CMD = re.compile(r"([MmLlHhVvCcSsQqTtAaZz])|([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)")
+#: Path data tokens: a command letter, a number, a separator, or anything else (an error).
+_CMD = re.compile(r"([MmLlHhVvCcSsQqTtAaZz])|([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)|([\s,]+)|(.)", re.S)
+
+#: Caps on a drawing (docs/limits.md): file size, element nesting depth, elements, points, and the
+#: largest coordinate (user units) -- beyond it the drawing's size is lost to round-off.
+MAX_FILE_BYTES = 8 * 1024 * 1024
+MAX_DEPTH = 64
+MAX_ELEMENTS = 20_000
+MAX_POINTS = 200_000
+MAX_COORDINATE = 1e9
 
 
 # --------------------------------------------------------------------------- parsing
@@ -87,7 +98,14 @@ def _arc(p0, rx, ry, phi_deg, large, sweep, p1, n: int = 24) -> np.ndarray:
 
 def parse_path(d: str) -> list[Stroke]:
     """Strokes (SVG coordinates) of an SVG path ``d`` attribute."""
-    tokens = [(m.group(1), m.group(2)) for m in _CMD.finditer(d)]
+    tokens = []
+    for m in _CMD.finditer(d):
+        if m.group(4) is not None:
+            bad = m.group(4)
+            raise InputError(f"SVG path data has {bad!r} at character {m.start() + 1}, which is not a path command "
+                             "(M L H V C S Q T A Z, or lower case) or a number")
+        if m.group(3) is None:
+            tokens.append((m.group(1), m.group(2)))
     strokes: list[list] = []
     cur: list = []
     pos = np.zeros(2)
@@ -103,7 +121,10 @@ def parse_path(d: str) -> list[Stroke]:
         for _ in range(k):
             if i >= len(tokens) or tokens[i][1] is None:
                 raise InputError(f"SVG path data is malformed near command {cmd!r}: expected {k} numbers")
-            out.append(float(tokens[i][1]))
+            v = float(tokens[i][1])
+            if not abs(v) <= MAX_COORDINATE:
+                raise InputError(f"SVG path number {v:.6g} is beyond the +-{MAX_COORDINATE:g} cap (docs/limits.md)")
+            out.append(v)
             i += 1
         return out
 
@@ -193,8 +214,17 @@ def _parse_transform(text: str | None) -> np.ndarray:
     m = np.eye(3)
     if not text:
         return m
+    known = {"matrix": (6,), "translate": (1, 2), "scale": (1, 2), "rotate": (1, 3)}
     for name, args in re.findall(r"(\w+)\s*\(([^)]*)\)", text):
-        a = [float(v) for v in _NUM.findall(args)]
+        parts = [p for p in re.split(r"[\s,]+", args.strip()) if p]
+        if name in known:
+            if not all(_NUM.fullmatch(p) for p in parts) or len(parts) not in known[name]:
+                counts = " or ".join(str(k) for k in known[name])
+                shown = args if len(args) <= 40 else args[:36] + "..."
+                raise InputError(f"SVG transform {name}({shown}) needs {counts} numbers")
+        a = [float(v) for v in parts] if name in known else []
+        if any(not abs(v) <= MAX_COORDINATE for v in a):
+            raise InputError(f"SVG transform {name}() has a number beyond the +-{MAX_COORDINATE:g} cap (docs/limits.md)")
         t = np.eye(3)
         if name == "matrix" and len(a) == 6:
             t[:2, :] = [[a[0], a[2], a[4]], [a[1], a[3], a[5]]]
@@ -224,19 +254,35 @@ def _float_attr(el: ET.Element, name: str, default: float = 0.0) -> float:
         return default
     m = _NUM.match(v.strip())
     if not m:
-        raise InputError(f"SVG <{el.tag.split('}')[-1]}> attribute {name}={v!r} is not a number")
-    return float(m.group(0))
+        shown = repr(v) if len(v) <= 30 else repr(v[:26]) + "..."
+        raise InputError(f"SVG <{el.tag.split('}')[-1]}> attribute {name}={shown} is not a number")
+    value = float(m.group(0))
+    if not abs(value) <= MAX_COORDINATE:
+        raise InputError(f"SVG <{el.tag.split('}')[-1]}> attribute {name} is beyond the +-{MAX_COORDINATE:g} cap "
+                         "(docs/limits.md)")
+    return value
 
 
 def svg_strokes(text: str) -> list[Stroke]:
     """All strokes of an SVG document, in SVG coordinates with transforms applied."""
     try:
-        root = ET.fromstring(text)
+        # defusedxml, and no DTD at all: entity expansion and external entities cannot reach the
+        # parser, whatever the Python build's expat does.
+        root = SafeET.fromstring(text, forbid_dtd=True)
     except ET.ParseError as exc:
         raise InputError(f"the SVG file is not well-formed XML: {exc}") from None
+    except DefusedXmlException:
+        raise InputError("the SVG file has a DTD or entity declarations, which are refused; "
+                         "remove the <!DOCTYPE ...> (plain SVG needs none)") from None
     out: list[Stroke] = []
+    count = [0, 0]  # elements, points
 
-    def walk(el: ET.Element, mat: np.ndarray) -> None:
+    def walk(el: ET.Element, mat: np.ndarray, depth: int = 1) -> None:
+        if depth > MAX_DEPTH:
+            raise InputError(f"the SVG nests elements more than {MAX_DEPTH} deep (the cap, docs/limits.md); flatten its groups")
+        count[0] += 1
+        if count[0] > MAX_ELEMENTS:
+            raise InputError(f"the SVG has more than {MAX_ELEMENTS:,} elements (the cap, docs/limits.md); simplify it")
         mat = mat @ _parse_transform(el.get("transform"))
         tag = el.tag.split("}")[-1]
         strokes: list[Stroke] = []
@@ -244,6 +290,8 @@ def svg_strokes(text: str) -> list[Stroke]:
             strokes = parse_path(el.get("d", ""))
         elif tag in ("polyline", "polygon"):
             v = [float(x) for x in _NUM.findall(el.get("points", ""))]
+            if len(v) > 2 * MAX_POINTS:
+                raise InputError(f"the drawing has more than {MAX_POINTS:,} points (the cap, docs/limits.md); simplify it")
             if len(v) >= 4:
                 pts = np.array(v[: len(v) // 2 * 2]).reshape(-1, 2)
                 if tag == "polygon":
@@ -263,13 +311,25 @@ def svg_strokes(text: str) -> list[Stroke]:
                 t = np.linspace(0, 2 * math.pi, 65)
                 strokes = [np.column_stack([cx + rx * np.cos(t), cy + ry * np.sin(t)])]
         for s in strokes:
+            _check_coordinates(s, "SVG coordinates")
             h = np.column_stack([s, np.ones(len(s))]) @ mat.T
+            _check_coordinates(h[:, :2], "SVG coordinates after the transforms")
+            count[1] += len(s)
+            if count[1] > MAX_POINTS:
+                raise InputError(f"the drawing has more than {MAX_POINTS:,} points (the cap, docs/limits.md); simplify it")
             out.append(h[:, :2])
         for child in el:
-            walk(child, mat)
+            walk(child, mat, depth + 1)
 
     walk(root, np.eye(3))
     return out
+
+
+def _check_coordinates(points: np.ndarray, what: str) -> None:
+    with np.errstate(all="ignore"):
+        ok = np.all(np.isfinite(points)) and not np.any(np.abs(points) > MAX_COORDINATE)
+    if not ok:
+        raise InputError(f"{what} must be finite and within +-{MAX_COORDINATE:g} (the cap, docs/limits.md)")
 
 
 def polyline_strokes(text: str) -> list[Stroke]:
@@ -283,14 +343,18 @@ def polyline_strokes(text: str) -> list[Stroke]:
                 cur = []
             continue
         parts = [p for p in re.split(r"[,\s;]+", line) if p]
+        shown = repr(raw.strip()) if len(raw.strip()) <= 40 else repr(raw.strip()[:36]) + "..."
         if len(parts) != 2:
-            raise InputError(f"polyline file line {lineno}: expected two numbers 'x y', got {raw.strip()!r}")
+            raise InputError(f"polyline file line {lineno}: expected two numbers 'x y', got {shown}")
         try:
             x, y = float(parts[0]), float(parts[1])
         except ValueError:
-            raise InputError(f"polyline file line {lineno}: {raw.strip()!r} is not two numbers") from None
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise InputError(f"polyline file line {lineno}: coordinates must be finite numbers")
+            raise InputError(f"polyline file line {lineno}: {shown} is not two numbers") from None
+        if not (math.isfinite(x) and math.isfinite(y)) or max(abs(x), abs(y)) > MAX_COORDINATE:
+            raise InputError(f"polyline file line {lineno}: coordinates must be finite numbers within "
+                             f"+-{MAX_COORDINATE:g} (the cap, docs/limits.md)")
+        if sum(len(c) for c in strokes) + len(cur) >= MAX_POINTS:
+            raise InputError(f"the drawing has more than {MAX_POINTS:,} points (the cap, docs/limits.md); simplify it")
         cur.append((x, -y))  # store in SVG orientation (y down), like svg_strokes
     if cur:
         strokes.append(np.array(cur))
@@ -300,7 +364,7 @@ def polyline_strokes(text: str) -> list[Stroke]:
 def load_strokes(path: str | Path) -> list[Stroke]:
     """Read an SVG (``.svg``) or polyline text file; strokes in SVG orientation (y down)."""
     p = Path(path)
-    text = read_user_text(p, "drawing file", "an .svg file or a polyline text file")
+    text = read_user_text(p, "drawing file", "an .svg file or a polyline text file", max_bytes=MAX_FILE_BYTES)
     looks_svg = p.suffix.lower() == ".svg" or text.lstrip().startswith("<")
     strokes = svg_strokes(text) if looks_svg else polyline_strokes(text)
     strokes = [s for s in strokes if np.all(np.isfinite(s))]

@@ -196,8 +196,44 @@ def _random_cup(rng: np.random.Generator, yaw: float, pitcher: Placement, machin
                         f"{CUP_PITCHER_MIN * 100:.0f} cm from the pitcher; move them or give the cup a position")
 
 
+#: Caps on a scenario file (docs/limits.md): bytes, and how deep arrays and inline tables may nest.
+MAX_SCENARIO_BYTES = 1024 * 1024
+MAX_NESTING = 32
+
+
+def _check_nesting(text: str, source: str) -> None:
+    """Refuse TOML whose arrays or inline tables nest deeper than :data:`MAX_NESTING` (tomllib
+    recurses, so 5,000 levels would end in a RecursionError). Strings and comments are skipped."""
+    depth, i, n = 0, 0, len(text)
+    while i < n:
+        c = text[i]
+        if c in "\"'":
+            triple = text.startswith(c * 3, i)
+            end = c * 3 if triple else c
+            j = i + len(end)
+            while j < n and not text.startswith(end, j) and (triple or text[j] != "\n"):
+                j += 2 if (c == '"' and text[j] == "\\") else 1
+            i = j + len(end)
+            continue
+        if c == "#":
+            j = text.find("\n", i)
+            i = n if j < 0 else j
+            continue
+        if c in "[{":
+            depth += 1
+            if depth > MAX_NESTING:
+                raise ScenarioError(f"{source} nests arrays or tables more than {MAX_NESTING} deep (the cap, "
+                                    "docs/limits.md)")
+        elif c in "]}":
+            depth = max(0, depth - 1)
+        i += 1
+
+
 def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     """Parse and validate scenario TOML text."""
+    if len(text) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{source} is larger than the {MAX_SCENARIO_BYTES // 1024} KiB cap on scenario files")
+    _check_nesting(text, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -281,7 +317,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     """Read and validate a scenario file (default: the shipped heart scenario)."""
     path = default_scenario_path() if path is None else Path(path)
     try:
-        text = read_user_text(path, "scenario", "a scenario .toml file")
+        text = read_user_text(path, "scenario", "a scenario .toml file", max_bytes=MAX_SCENARIO_BYTES)
     except InputError as exc:
         raise ScenarioError(str(exc)) from None
     return parse_scenario(text, str(path))
