@@ -37,21 +37,21 @@ def shown(text: object, limit: int = 60) -> str:
     return r[: limit - 4] + "...'" if isinstance(text, str) else r[: limit - 3] + "..."
 
 
-def _common(path: str | os.PathLike[str] | None, what: str) -> Path:
+def _common(path: str | os.PathLike[str] | None, what: str, example: str = "out/run") -> Path:
     if path is None or str(path).strip() == "":
-        raise InputError(f"{what} is empty; give a path such as out/run")
+        raise InputError(f"{what} is empty; give a path such as {example}")
     if "\x00" in str(path):
         raise InputError(f"{what} contains a NUL character")
     p = Path(path)
     absolute = Path(os.path.abspath(p))
     if absolute == Path(absolute.anchor):
-        raise InputError(f"{what} {shown(str(path))} is the filesystem root; give a folder of its own such as out/run")
+        raise InputError(f"{what} {shown(str(path))} is the filesystem root; give a path of its own such as {example}")
     real = Path(os.path.realpath(absolute))
     for root in FORBIDDEN_ROOTS:
         for candidate in (absolute, real):
             if candidate == Path(root) or Path(root) in candidate.parents:
                 raise InputError(f"{what} {shown(str(path))} is under {root}, which holds no ordinary files; "
-                                 "give a folder such as out/run")
+                                 f"give a path such as {example}")
     return p
 
 
@@ -86,7 +86,7 @@ def output_dir(path: str | os.PathLike[str] | None, what: str = "--out") -> Path
 def output_file(path: str | os.PathLike[str] | None, what: str, suffixes: tuple[str, ...] = ()) -> Path:
     """Check that ``path`` can be written as a file (replacing a regular file or a link there);
     creates nothing. ``suffixes`` (such as ``(".json",)``) are the endings allowed."""
-    p = _common(path, what)
+    p = _common(path, what, "out/run" + (suffixes[0] if suffixes else ".txt"))
     s = shown(str(path))
     if str(path).endswith(("/", os.sep)) or (p.is_dir() and not p.is_symlink()):
         raise InputError(f"{what} {s} is a folder; give a file name such as {p / ('out' + (suffixes[0] if suffixes else ''))}")

@@ -50,9 +50,9 @@ def build_program(args: argparse.Namespace):
 
     if getattr(args, "pattern", None):
         return patterns.pattern_program(args.pattern), f"pattern:{args.pattern}"
-    if getattr(args, "program", None):
+    if getattr(args, "program", None) is not None:
         return PourProgram.read_csv(args.program), f"program:{args.program}"
-    if getattr(args, "svg", None):
+    if getattr(args, "svg", None) is not None:
         return drawing.drawing_program(drawing.load_strokes(args.svg)), f"drawing:{args.svg}"
     raise InputError("give one of --pattern, --program or --svg")
 

@@ -131,6 +131,8 @@ def parse_path(d: str) -> list[Stroke]:
     while i < len(tokens):
         c, num = tokens[i]
         if c is not None:
+            if cmd is None and c not in "Mm":
+                raise InputError(f"SVG path data must start with a command such as 'M' (a moveto), not {c!r}")
             cmd = c
             i += 1
             if cmd in "Zz":
@@ -363,6 +365,8 @@ def polyline_strokes(text: str) -> list[Stroke]:
 
 def load_strokes(path: str | Path) -> list[Stroke]:
     """Read an SVG (``.svg``) or polyline text file; strokes in SVG orientation (y down)."""
+    if str(path).strip() == "":
+        raise InputError("the file name is empty; give the path of a file")
     p = Path(path)
     text = read_user_text(p, "drawing file", "an .svg file or a polyline text file", max_bytes=MAX_FILE_BYTES)
     looks_svg = p.suffix.lower() == ".svg" or text.lstrip().startswith("<")

@@ -206,6 +206,8 @@ class PourProgram:
     @classmethod
     def read_csv(cls, path: str | Path) -> "PourProgram":
         """Read a program from a CSV file (see :meth:`from_csv_text`)."""
+        if str(path).strip() == "":
+            raise InputError("the file name is empty; give the path of a file")
         p = Path(path)
         text = read_user_text(p, "pour program", "the path of a CSV file", max_bytes=MAX_FILE_BYTES)
         return cls.from_csv_text(text, source=f"pour program {p.name!r}")

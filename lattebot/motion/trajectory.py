@@ -136,6 +136,8 @@ class Trajectory:
         """Read a trajectory CSV; velocities and accelerations come from a C2 spline of the positions
         (four rows or more; with fewer, the arms stop at every sample). Caps: :data:`MAX_CSV_BYTES`,
         :data:`MAX_ROWS`, :data:`MAX_DURATION`."""
+        if str(path).strip() == "":
+            raise InputError("the file name is empty; give the path of a file")
         path = Path(path)
         text = read_user_text(path, "trajectory", "a trajectory CSV file", max_bytes=MAX_CSV_BYTES)
         try:
