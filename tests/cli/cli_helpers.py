@@ -42,3 +42,15 @@ def no_partial_files(folder: Path) -> None:
         assert p.is_symlink() or p.stat().st_size > 0, p
 
 
+@pytest.fixture
+def cli(capsys):  # type: ignore[no-untyped-def]
+    """``cli([...]) -> (exit status, stdout, stderr)`` of ``lattebot.cli.main``, in-process
+    (a fixture: import it into a test module with ``from cli_helpers import cli``)."""
+    return lambda argv: run_cli([str(a) for a in argv], capsys)
+
+
+@pytest.fixture
+def in_tmp(tmp_path, monkeypatch):  # type: ignore[no-untyped-def]
+    """Run in an empty working folder, so that anything written outside --out shows."""
+    monkeypatch.chdir(tmp_path)
+    return tmp_path

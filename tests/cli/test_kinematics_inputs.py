@@ -3,7 +3,7 @@
 import json
 
 import pytest
-from cli_helpers import assert_clean_refusal
+from cli_helpers import assert_clean_refusal, cli, in_tmp  # noqa: F401 (fixtures)
 
 POSE = ["0.3", "-0.2", "0.3"]
 

@@ -3,7 +3,7 @@
 import csv
 
 import pytest
-from cli_helpers import assert_clean_refusal, files_under, no_partial_files
+from cli_helpers import assert_clean_refusal, files_under, no_partial_files, cli, in_tmp  # noqa: F401 (fixtures)
 
 
 def test_line_with_to_is_refused(cli, in_tmp):

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from cli_helpers import assert_clean_refusal, files_under, no_partial_files
+from cli_helpers import assert_clean_refusal, files_under, no_partial_files, cli, in_tmp  # noqa: F401 (fixtures)
 
 from lattebot.latte.program import PourProgram
 

@@ -3,7 +3,7 @@
 import json
 
 import pytest
-from cli_helpers import assert_clean_refusal
+from cli_helpers import assert_clean_refusal, cli, in_tmp  # noqa: F401 (fixtures)
 
 
 def test_a_point_inside_the_body_is_not_reachable(cli):

@@ -1,7 +1,7 @@
 """scene --out: a file name, checked first, written atomically."""
 
 import pytest
-from cli_helpers import assert_clean_refusal, files_under
+from cli_helpers import assert_clean_refusal, files_under, cli, in_tmp  # noqa: F401 (fixtures)
 
 
 @pytest.mark.parametrize("out, fragment", [("", "empty"), (".", "is a folder"), ("/dev/null", "/dev"),

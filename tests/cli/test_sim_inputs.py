@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from cli_helpers import assert_clean_refusal, files_under
+from cli_helpers import assert_clean_refusal, files_under, cli, in_tmp  # noqa: F401 (fixtures)
 
 from lattebot.motion.trajectory import GRIPPER_COLUMNS, Trajectory, joint_names
 from lattebot.robot import yumi

@@ -1,7 +1,7 @@
 """workspace and demo: caps and output folders checked before anything is made."""
 
 import pytest
-from cli_helpers import assert_clean_refusal, files_under, no_partial_files
+from cli_helpers import assert_clean_refusal, files_under, no_partial_files, cli, in_tmp  # noqa: F401 (fixtures)
 
 
 @pytest.mark.parametrize("n", ["0", "-5", "100000000000"])
