@@ -63,26 +63,54 @@ def _check_sim_args(args: argparse.Namespace) -> None:
         raise InputError("--video and --report name the same file")
 
 
-def _check_poses(traj) -> None:  # type: ignore[no-untyped-def]
-    """Refuse a trajectory that starts or ends with the arms inside each other, the table or the
-    body, before anything moves. Arm-arm and table pairs use the planner's clearance model at
-    contact (what ``lattebot plan`` refuses). The workcell ignores the torso for distal links (its
-    convex hull would swallow the ready pose), and the planner's convex body parts over-fill the
-    concave torso, so a body overlap found by the planner's model is confirmed on the torso mesh
-    itself (points of the link's surface inside it)."""
+#: Every how many setpoints (250 Hz) the motion is checked against the body, as the planner does
+#: (20 ms); for trajectories over 60 s the stride grows so that at most MAX_BODY_SAMPLES distinct
+#: configurations are checked (the body check costs a few ms each).
+BODY_CHECK_STRIDE = 5
+MAX_BODY_SAMPLES = 3000
+
+
+def _check_poses(traj, rate: float) -> None:  # type: ignore[no-untyped-def]
+    """Refuse, before anything moves, a trajectory that starts or ends with the arms inside each
+    other, the table or the body, or that passes an arm through the body on the way.
+
+    Arm-arm and table pairs use the planner's clearance model at contact (what ``lattebot plan``
+    refuses); during the motion the workcell's own contacts stop the run (exit 3). The workcell
+    ignores the torso for distal links (its convex hull would swallow the ready pose), so the body is
+    checked here all along the motion; and because the planner's convex body parts over-fill the
+    concave torso, a body overlap they find is confirmed on the torso mesh itself."""
+    import numpy as np
+
     from lattebot.errors import InputError
     from lattebot.motion.collision import CollisionModel
 
     cm = CollisionModel()
-    for label, k in (("starts", 0), ("ends", len(traj.t) - 1)):
+    last = len(traj.t) - 1
+    for label, k in (("starts", 0), ("ends", last)):
         q = traj.q[k:k + 1]
-        d = cm.distances(q)
-        hits = sorted((float(v[0]), p) for p, v in d.items() if v[0] < 0.0)
+        hits = sorted((float(v[0]), p) for p, v in cm.distances(q).items() if v[0] < 0.0)
         for depth, pair in hits:
             if pair.endswith("/ yumi_body") and not _inside_body(cm, q[0], pair.split(" / ")[0]):
                 continue
             raise InputError(f"the trajectory {label} in collision (t={traj.t[k]:.3f} s): {pair} overlap by "
                              f"{-depth * 1000:.1f} mm; give a pose clear of the body, the table and the other arm")
+    sp = traj.sample(rate) if len(traj.t) > 1 else traj  # the setpoints as the servos get them
+    stride = max(BODY_CHECK_STRIDE, -(-len(sp.t) // MAX_BODY_SAMPLES))
+    idx = np.unique(np.append(np.arange(0, len(sp.t), stride), len(sp.t) - 1))
+    # Holds repeat one configuration: check each distinct one once.
+    _, first = np.unique(np.round(sp.q[idx], 9), axis=0, return_index=True)
+    idx = idx[np.sort(first)]
+    body = {p: v for p, v in cm.distances(sp.q[idx]).items() if p.endswith("/ yumi_body")}
+    flagged = sorted({(int(i), p) for p, v in body.items() for i in np.flatnonzero(v < 0.0)})
+    for i, pair in flagged[:MAX_BODY_CONFIRMATIONS]:
+        k = int(idx[i])
+        if _inside_body(cm, sp.q[k], pair.split(" / ")[0]):
+            raise InputError(f"the trajectory passes {pair.split(' / ')[0]} through yumi_body at t={sp.t[k]:.3f} s; "
+                             "plan the move with lattebot plan, which keeps the arms clear of the body")
+
+
+#: At most this many body overlaps of the planner's model are confirmed on the mesh per run.
+MAX_BODY_CONFIRMATIONS = 400
 
 
 def _inside_body(cm, q14, link: str) -> bool:  # type: ignore[no-untyped-def]
@@ -125,7 +153,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     config = run.RunConfig(contact_limit=args.contact_limit)
     run.check_trajectory(traj, config.limit_tolerance)
     run.check_commanded(traj.sample(config.rate) if len(traj.t) > 1 else traj, config.rate, config.limit_tolerance)
-    _check_poses(traj)
+    _check_poses(traj, config.rate)
     for path in (args.video, args.report):  # a failed run leaves no old video or report behind
         if path is not None:
             outputs.remove_owned(Path(path).parent, [Path(path).name])

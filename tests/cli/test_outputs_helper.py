@@ -71,3 +71,33 @@ def test_shown_cuts_long_values():
     assert len(outputs.shown("9" * 300)) <= 60
     assert outputs.shown("abc") == "'abc'"
     assert os.path.sep  # noqa: the module is importable without side effects
+
+
+def test_an_unwritable_folder_is_found_before_the_work(tmp_path, monkeypatch):
+    # As root every folder is writable, so the refusal is provoked where the probe is made.
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(outputs.tempfile, "mkstemp", refuse)
+    with pytest.raises(InputError, match="cannot write into"):
+        outputs.output_dir(tmp_path / "new")
+    with pytest.raises(InputError, match="cannot write into"):
+        outputs.output_file(tmp_path / "r.json", "--report", (".json",))
+
+
+def test_runtime_warnings_of_a_refused_input_are_not_shown(capsys, monkeypatch):
+    import warnings
+
+    from lattebot import cli
+
+    def noisy(args):
+        warnings.warn("overflow encountered in multiply", RuntimeWarning)
+        raise InputError("bad input")
+
+    parser = cli.build_parser()
+    args = parser.parse_args(["fk", *["0"] * 7])
+    args.func = noisy
+    monkeypatch.setattr(cli.argparse.ArgumentParser, "parse_args", lambda self, argv=None: args)
+    assert cli.main(["fk", *["0"] * 7]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == "lattebot fk: error: bad input"

@@ -99,3 +99,11 @@ def test_a_safe_trajectory_runs_and_writes_its_report(cli, in_tmp):
     assert code == 0, err
     assert json.loads((in_tmp / "r" / "r.json").read_text())["completed"]
     assert (in_tmp / "victim.txt").read_text() == "keep me"
+
+
+def test_a_motion_through_the_body_is_refused(cli, tmp_path):
+    # Home is clear at both ends; turning yumi_joint_7_r by -0.3 rad on the way puts links 4 and 5
+    # of the right arm inside the torso mesh, which the workcell does not collide distal links with.
+    f = write(tmp_path / "t.csv", [0.0, 1.0, 2.0], [HOME, moved(9, -0.3), HOME])
+    code, _, err = cli(["sim", "--trajectory", f, "--meshes", "coarse"])
+    assert_clean_refusal(code, err, "through yumi_body", "_r")
