@@ -107,3 +107,24 @@ def test_a_motion_through_the_body_is_refused(cli, tmp_path):
     f = write(tmp_path / "t.csv", [0.0, 1.0, 2.0], [HOME, moved(9, -0.3), HOME])
     code, _, err = cli(["sim", "--trajectory", f, "--meshes", "coarse"])
     assert_clean_refusal(code, err, "through yumi_body", "_r")
+
+
+def test_a_contact_in_the_final_hold_stops_the_run(monkeypatch):
+    from lattebot.sim import run, scene
+
+    cell = scene.Workcell.build(scene.SceneConfig(visual_meshes="coarse"))
+    traj = Trajectory(np.array([0.0, 0.1]), np.tile(HOME, (2, 1)), np.zeros((2, 14)), np.zeros((2, 14)),
+                      np.full((2, 2), 0.02))
+    calls = {"n": 0}
+    motion_calls = 1 + len(traj.sample(250.0).t) - 1  # the start, then one per setpoint
+
+    def contact_after_the_motion(cell, limit):  # type: ignore[no-untyped-def]
+        calls["n"] += 1
+        if calls["n"] <= motion_calls:
+            return 0.0, []
+        return 40.0, [("yumi_link_7_r", "table", 40.0)]
+
+    monkeypatch.setattr(run, "unexpected_contacts", contact_after_the_motion)
+    result = run.execute(cell, traj, run.RunConfig(hold_after=0.05))
+    assert not result.completed
+    assert "during the final hold" in result.stop_reason and "yumi_link_7_r" in result.stop_reason
