@@ -153,15 +153,21 @@ def reach(side: str, position: np.ndarray, upright: bool = True, yaw_steps: int 
         return Reach(side, False, -np.inf, None, None, None, None)
     Q = np.array([f[0] for f in found])
     margins = np.minimum(Q - arm.lower, arm.upper - Q).min(axis=1)
-    blocked_by = None
-    if clearance:
-        free, worst = _clear_of_body_and_table(side, Q)
-        if not np.any(free):
-            blocked_by = worst[int(np.argmax(margins))]
-        margins = np.where(free, margins, -np.inf)
     i = int(np.argmax(margins))
-    if not np.isfinite(margins[i]):
-        return Reach(side, False, -np.inf, None, None, None, None, blocked_by)
+    if clearance:
+        # Best margin first, a batch at a time: the clearance check costs far more than the IK.
+        order = np.argsort(-margins, kind="stable")
+        blocked_by, i = None, -1
+        for start in range(0, len(order), 32):
+            batch = order[start:start + 32]
+            free, worst = _clear_of_body_and_table(side, Q[batch])
+            if blocked_by is None:
+                blocked_by = worst[0]
+            if np.any(free):
+                i = int(batch[int(np.argmax(free))])
+                break
+        if i < 0:
+            return Reach(side, False, -np.inf, None, None, None, None, blocked_by)
     q, psi, k = found[i]
     sigma = float(np.linalg.svd(arm.jacobian(q, frame="tcp"), compute_uv=False)[-1])
     yaw = float(yaws[k]) if k < yaw_steps else None
