@@ -19,6 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from lattebot.errors import InputError, LattebotError
+from lattebot.arguments import integer, real
 
 FRAMES_HELP = __doc__.split("\n\n", 1)[1]
 #: Largest position a pose argument may name (m from yumi_body); YuMi reaches about 0.6 m.
@@ -304,15 +305,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fk", help="forward kinematics: pose of a frame for 7 joint angles (rad)",
                        epilog=FRAMES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     arm_options(p)
-    p.add_argument("q", nargs=7, type=float, metavar="Q", help="joint angles in radians, chain order")
+    p.add_argument("q", nargs=7, type=real, metavar="Q", help="joint angles in radians, chain order")
     p.set_defaults(func=cmd_fk)
 
     p = sub.add_parser("ik", help="inverse kinematics: every configuration for a pose and arm angle",
                        epilog=FRAMES_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     arm_options(p)
-    p.add_argument("--pose", nargs=7, type=float, required=True, metavar=("X", "Y", "Z", "QW", "QX", "QY", "QZ"),
+    p.add_argument("--pose", nargs=7, type=real, required=True, metavar=("X", "Y", "Z", "QW", "QX", "QY", "QZ"),
                    help="target position (m) and unit quaternion (w, x, y, z) in yumi_body")
-    p.add_argument("--psi", type=float, default=None,
+    p.add_argument("--psi", type=real, default=None,
                    help="ABB arm angle (rad). Without it, every 5 deg is tried and the best solution reported")
     p.set_defaults(func=cmd_ik)
 
@@ -321,23 +322,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--from", dest="from_", default="home", metavar="CONFIG",
                    help="start: 'home' or 14 joint angles (rad), left arm then right (default home)")
     p.add_argument("--to", metavar="CONFIG", help="goal of a joint move: 'home' or 14 joint angles (rad)")
-    p.add_argument("--line", nargs=7, type=float, metavar=("X", "Y", "Z", "QW", "QX", "QY", "QZ"),
+    p.add_argument("--line", nargs=7, type=real, metavar=("X", "Y", "Z", "QW", "QX", "QY", "QZ"),
                    help="goal TCP pose of a straight-line move of --arm (m, unit quaternion) in yumi_body")
     p.add_argument("--arm", choices=["left", "right"], default="right", help="the arm for --line (default right)")
-    p.add_argument("--speed", type=float, default=1.0, help="speed override 0.01..1 (default 1)")
+    p.add_argument("--speed", type=real, default=1.0, help="speed override 0.01..1 (default 1)")
     p.add_argument("--independent", action="store_true", help="let each arm finish on its own time")
     p.add_argument("--out", default="out/plan", help="output folder (default out/plan)")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("reach", help="which arm can put its TCP at X Y Z (m, yumi_body), and how well")
-    p.add_argument("x", type=float)
-    p.add_argument("y", type=float)
-    p.add_argument("z", type=float)
+    p.add_argument("x", type=real)
+    p.add_argument("y", type=real)
+    p.add_argument("z", type=real)
     p.add_argument("--upright", action="store_true", help="gripper pointing down (holding a cup upright)")
     p.set_defaults(func=cmd_reach)
 
     p = sub.add_parser("workspace", help="sample both arms' workspace; figures and a reachability table")
-    p.add_argument("--samples", type=int, default=1_000_000, help="configurations per arm (default 1e6)")
+    p.add_argument("--samples", type=integer, default=1_000_000, help="configurations per arm (default 1e6)")
     p.add_argument("--out", default="out/workspace", help="output folder (default out/workspace)")
     p.set_defaults(func=cmd_workspace)
 

@@ -11,6 +11,7 @@ import argparse
 import sys
 
 from lattebot.errors import InputError
+from lattebot.arguments import integer
 from lattebot.latte.patterns import PATTERNS
 
 #: ``--grid`` range (docs/limits.md): 2048 took five minutes for one latte.
@@ -32,10 +33,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     src.add_argument("--program", metavar="FILE.csv", help="a pour program CSV")
     src.add_argument("--svg", metavar="FILE", help="an SVG file, or a polyline text file ('x y' per line)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
-    p.add_argument("--grid", type=int, default=256, metavar="N",
+    p.add_argument("--grid", type=integer, default=256, metavar="N",
                    help=f"surface grid size N x N, even, {GRID_RANGE[0]}..{GRID_RANGE[1]} (default 256; the run time "
                         "grows about as N^3: 512 takes about 8 times as long as 256)")
-    p.add_argument("--image-size", type=int, default=720, metavar="PX", help="latte.png size in pixels (>= 512)")
+    p.add_argument("--image-size", type=integer, default=720, metavar="PX", help="latte.png size in pixels (>= 512)")
     vid = p.add_mutually_exclusive_group()
     vid.add_argument("--video", dest="video", action="store_true", default=None, help="require pour.mp4")
     vid.add_argument("--no-video", dest="video", action="store_false", help="skip pour.mp4")

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import lattebot.sim  # noqa: F401  (MUJOCO_GL default before MuJoCo loads)
+from lattebot.arguments import integer, real
 
 
 def _config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -200,10 +201,10 @@ def add_parsers(subparsers) -> None:  # type: ignore[no-untyped-def]
     p.add_argument("--video", help="write an MP4 of the run here")
     p.add_argument("--camera", action="append", choices=["front", "overhead"],
                    help="camera(s) for the video, side by side (default: front and overhead)")
-    p.add_argument("--width", type=int, default=640, help="video width per camera, 64..1280 px (default 640)")
-    p.add_argument("--height", type=int, default=480, help="video height, 64..960 px (default 480)")
-    p.add_argument("--fps", type=int, default=25, help="video frames per second, 1..60 (default 25)")
-    p.add_argument("--contact-limit", type=float, default=15.0,
+    p.add_argument("--width", type=integer, default=640, help="video width per camera, 64..1280 px (default 640)")
+    p.add_argument("--height", type=integer, default=480, help="video height, 64..960 px (default 480)")
+    p.add_argument("--fps", type=integer, default=25, help="video frames per second, 1..60 (default 25)")
+    p.add_argument("--contact-limit", type=real, default=15.0,
                    help="unexpected-contact normal force that stops the arms (N)")
     p.add_argument("--report", help="also write the JSON report to this .json file (checked before the run)")
     _common(p)

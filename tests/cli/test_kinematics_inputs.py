@@ -51,3 +51,11 @@ def test_fk_refuses_non_finite_and_absurd_angles(cli, q, fragment):
 def test_fk_still_answers(cli):
     code, out, _ = cli(["fk", "0", "-1", "0", "-0.5", "0", "0.5", "0"])
     assert code == 0 and len(json.loads(out)["quaternion_wxyz"]) == 4
+
+
+@pytest.mark.parametrize("argv", [["fk", *["0"] * 6, "9" * 300 + "x"], ["workspace", "--samples", "9" * 300 + ".5"],
+                                  ["ik", "--pose", *POSE, "1", "0", "0", "0", "--psi", "9" * 300 + "x"]])
+def test_a_300_digit_value_is_not_echoed(cli, in_tmp, argv):
+    code, _, err = cli(argv)
+    assert code == 2 and "Traceback" not in err
+    assert "9" * 40 not in err
