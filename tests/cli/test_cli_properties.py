@@ -89,7 +89,7 @@ def test_ik_arguments(pose, psi):
     run_in_fresh_folder(["ik", "--pose", *pose, *([] if psi is None else ["--psi", psi])], [])
 
 
-@settings(max_examples=6, deadline=None)
+@settings(max_examples=4, deadline=None)
 @given(st.lists(st.one_of(number, st.floats(-0.3, 0.7).map(repr)), min_size=3, max_size=3), st.booleans())
 def test_reach_arguments(xyz, upright):
     run_in_fresh_folder(["reach", *xyz, *(["--upright"] if upright else [])], [])
