@@ -22,6 +22,13 @@ def cmd_egm(args: argparse.Namespace) -> int:
     from lattebot.errors import InputError
     from lattebot.motion.trajectory import Trajectory
 
+    from lattebot.outputs import output_dir
+
+    # Output folders are checked before anything else happens.
+    if args.write_rapid:
+        output_dir(args.write_rapid, "--write-rapid")
+    if args.log:
+        output_dir(args.log, "--log")
     traj = Trajectory.from_csv(args.trajectory)
     refuse_trajectory(traj)
     if args.write_rapid:
@@ -43,7 +50,7 @@ def cmd_egm(args: argparse.Namespace) -> int:
                              SensorConfig(args.bind, args.port_left, args.port_right, args.link_timeout, args.wait),
                              log_dir=args.log)
     print(f"EGM sensor on {args.bind}: left arm port {server.ports['left']}, right arm port {server.ports['right']}; "
-          f"waiting for both arms (up to {args.wait:.0f} s)", file=sys.stderr, flush=True)
+          f"waiting for both arms (up to {args.wait:g} s)", file=sys.stderr, flush=True)
     bar = None
 
     def progress(t: float) -> None:
@@ -77,22 +84,24 @@ def cmd_egm(args: argparse.Namespace) -> int:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    from lattebot.arguments import integer, real
+
     p = sub.add_parser(
         "egm", help="stream a trajectory to a YuMi over EGM (the sensor side; UDP, 250 Hz, joint mode)",
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--trajectory", required=True, help="trajectory CSV (lattebot plan/brew; rad, chain order)")
     p.add_argument("--bind", default="127.0.0.1", help="interface address to listen on (default loopback)")
-    p.add_argument("--port-left", type=int, default=6511, help="left arm's UDP port (default 6511; 0: any free)")
-    p.add_argument("--port-right", type=int, default=6512, help="right arm's UDP port (default 6512; 0: any free)")
+    p.add_argument("--port-left", type=integer, default=6511, help="left arm's UDP port (default 6511; 0: any free)")
+    p.add_argument("--port-right", type=integer, default=6512, help="right arm's UDP port (default 6512; 0: any free)")
     p.add_argument("--log", help="folder for egm_log.csv (every message and answer, degrees) and report.json")
-    p.add_argument("--wait", type=float, default=30.0, help="seconds to wait for both arms (default 30)")
-    p.add_argument("--link-timeout", type=float, default=0.1, help="seconds without a message = lost link (default 0.1)")
-    p.add_argument("--lag-bound", type=float, default=2.0,
+    p.add_argument("--wait", type=real, default=30.0, help="seconds to wait for both arms (default 30)")
+    p.add_argument("--link-timeout", type=real, default=0.1, help="seconds without a message = lost link (default 0.1)")
+    p.add_argument("--lag-bound", type=real, default=2.0,
                    help="safe stop when the feedback is further than this (deg) from every reference of the "
                         "last 100 ms (default 2)")
-    p.add_argument("--hold", type=float, default=0.5, help="seconds to hold the last setpoint at the end (default 0.5)")
+    p.add_argument("--hold", type=real, default=0.5, help="seconds to hold the last setpoint at the end (default 0.5)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--realtime", type=int, metavar="PRIORITY",
+    p.add_argument("--realtime", type=integer, metavar="PRIORITY",
                    help="run with real-time scheduling (SCHED_FIFO, 1..99); needs root or CAP_SYS_NICE")
     p.add_argument("--write-rapid", metavar="DIR",
                    help="instead of streaming: write the controller's RAPID modules (EGM_L.mod, EGM_R.mod) and "

@@ -109,14 +109,11 @@ def write_rapid(folder: str | Path, sensor_address: str, ports: dict[str, int], 
         ipaddress.ip_address(sensor_address)
     except ValueError:
         raise InputError(f"sensor address must be an IP address the controller can reach, got {sensor_address!r}") from None
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    out = []
-    for side in ("left", "right"):
-        p = folder / f"{TASKS[side][2]}.mod"
-        p.write_text(rapid_module(side, traj.q[0, arm_slice(side)], traj.duration + margin_s))
-        out.append(p)
-    p = folder / "SIO_egm.cfg"
-    p.write_text(sio_config(sensor_address, ports))
-    out.append(p)
+    from lattebot.outputs import make_dir, output_dir, write_text
+
+    folder = make_dir(output_dir(folder, "--write-rapid"), "--write-rapid")
+    out = [write_text(folder / f"{TASKS[side][2]}.mod",
+                      rapid_module(side, traj.q[0, arm_slice(side)], traj.duration + margin_s))
+           for side in ("left", "right")]
+    out.append(write_text(folder / "SIO_egm.cfg", sio_config(sensor_address, ports)))
     return out

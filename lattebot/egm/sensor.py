@@ -52,8 +52,8 @@ class SensorConfig:
                 raise InputError(f"UDP port must be 0..65535, got {p}")
         if self.port_left == self.port_right and self.port_left != 0:
             raise InputError("the left and right arms need different ports")
-        if not self.link_timeout > 0 or not self.wait_timeout > 0:
-            raise InputError("timeouts must be positive seconds")
+        if not 0 < self.link_timeout < np.inf or not 0 < self.wait_timeout < np.inf:
+            raise InputError("timeouts must be positive finite seconds")
 
 
 class EgmSensorServer:
@@ -106,7 +106,7 @@ class EgmSensorServer:
                 if st.phase == "waiting" and now - t_open > cfg.wait_timeout:
                     missing = [s for s in SIDES if last_rx[s] is None]
                     st.stop(f"no EgmRobot message from the {' and '.join(missing) or 'both'} arm(s) on "
-                            f"{cfg.bind} ports {self.ports} within {cfg.wait_timeout:.0f} s: is EGMRunJoint running "
+                            f"{cfg.bind} ports {self.ports} within {cfg.wait_timeout:g} s: is EGMRunJoint running "
                             "and the UdpUc device pointing at this address?")
                     break
                 if st.finished:
@@ -193,12 +193,17 @@ class EgmSensorServer:
         return rep
 
     def _write_log(self) -> None:
-        self.log_dir.mkdir(parents=True, exist_ok=True)
-        with (self.log_dir / "egm_log.csv").open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["side", "robot_seqno", "robot_time_s", "sensor_seqno", "processing_us", "held",
-                        *[f"feedback_axis{i}_deg" for i in range(1, 8)], *[f"reference_axis{i}_deg" for i in range(1, 8)]])
-            for side, rseq, t, sseq, us, q, r, held in self.rows:
-                w.writerow([side, rseq, f"{t:.6f}", sseq, f"{us:.1f}", int(held), *(f"{v:.6f}" for v in chain_to_abb_deg(q)),
-                            *(f"{v:.9f}" for v in chain_to_abb_deg(r))])
-        (self.log_dir / "report.json").write_text(json.dumps(self.report(), indent=2))
+        import io
+
+        from lattebot.outputs import make_dir, write_text
+
+        make_dir(self.log_dir, "--log")
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(["side", "robot_seqno", "robot_time_s", "sensor_seqno", "processing_us", "held",
+                    *[f"feedback_axis{i}_deg" for i in range(1, 8)], *[f"reference_axis{i}_deg" for i in range(1, 8)]])
+        for side, rseq, t, sseq, us, q, r, held in self.rows:
+            w.writerow([side, rseq, f"{t:.6f}", sseq, f"{us:.1f}", int(held), *(f"{v:.6f}" for v in chain_to_abb_deg(q)),
+                        *(f"{v:.9f}" for v in chain_to_abb_deg(r))])
+        write_text(self.log_dir / "egm_log.csv", buf.getvalue())
+        write_text(self.log_dir / "report.json", json.dumps(self.report(), indent=2))

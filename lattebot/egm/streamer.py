@@ -75,10 +75,10 @@ class StreamConfig:
 
     def __post_init__(self) -> None:
         for name in ("start_tolerance_deg", "lag_bound_deg", "lag_window_s"):
-            if not getattr(self, name) > 0:
-                raise InputError(f"{name} must be positive")
-        if not self.hold_s >= 0:
-            raise InputError("hold_s must be >= 0")
+            if not 0 < getattr(self, name) < np.inf:
+                raise InputError(f"{name} must be a positive finite number")
+        if not 0 <= self.hold_s < np.inf:
+            raise InputError("the hold at the end must be a finite number of seconds >= 0")
 
 
 @dataclass

@@ -74,8 +74,14 @@ class Faults:
         for name in ("drop", "reorder", "duplicate"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise InputError(f"fault probability {name} must be 0..1")
-        if not self.stall_s >= 0:
-            raise InputError("stall duration must be >= 0 s")
+        if not (self.stall_s >= 0 and math.isfinite(self.stall_s)):
+            raise InputError("stall duration must be a finite number of seconds >= 0")
+        if self.seed < 0:
+            raise InputError(f"fault seed must be >= 0, got {self.seed}")
+        for name in ("stall_at", "motors_off_at", "stuck_at", "cut_at", "garbage_at"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise InputError(f"fault time {name} must be a finite robot time >= 0 s, got {v}")
 
 
 @dataclass(frozen=True)
@@ -104,6 +110,15 @@ class VirtualYumiConfig:
             raise InputError("delay must be 0..50 cycles")
         if not 0 < self.filter_hz <= self.rate / 2:
             raise InputError(f"filter cutoff must be in (0, {self.rate / 2}] Hz")
+        for name in ("duration", "wait_exit"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise InputError(f"{name} must be a positive number of seconds, got {v}")
+        if not (self.idle_exit > 0 and (math.isfinite(self.idle_exit) or self.idle_exit == math.inf)):
+            raise InputError(f"idle exit must be a positive number of seconds, got {self.idle_exit}")
+        for p in (self.port_left, self.port_right):
+            if not 1 <= p <= 65535:
+                raise InputError(f"the sensor's UDP port must be 1..65535, got {p}")
 
 
 @dataclass
@@ -387,6 +402,8 @@ class SmartGrippers:
         self.targets = cell.data.ctrl[cell.finger_actuators[:, 0]].copy()
         self.busy: dict[str, tuple[float, float] | None] = {s: None for s in SIDES}  # (seq, since)
         self.force = float(cell.config.grip_force)
+        for i, side in enumerate(SIDES):  # the controller knows where its fingers are from the start
+            variables.set(TASKS[side], "lb_grip_pos", round(2e3 * float(cell.gripper_opening()[i]), 3))
 
     def cycle(self, t: float) -> np.ndarray:
         c, v = self.cell, self.vars

@@ -30,6 +30,18 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
     from lattebot.sim import scene
     from lattebot.sim.virtual_yumi import Faults, VirtualYumi, VirtualYumiConfig
 
+    from lattebot.outputs import output_file
+
+    if args.report:
+        output_file(args.report, "--report", (".json",))
+    if args.log:
+        output_file(args.log, "--log", (".npz",))
+    for name in ("rws_port", "camera_port"):
+        port = getattr(args, name)
+        if port is not None and not 0 <= port <= 65535:
+            from lattebot.errors import InputError
+
+            raise InputError(f"--{name.replace('_', '-')} must be 0..65535 (0: any free port), got {port}")
     faults = Faults(args.drop, args.reorder, args.duplicate, args.stall_at, args.stall_ms / 1e3, args.motors_off_at,
                     args.stuck_at, args.cut_at, args.garbage_at, args.seed)
     config = VirtualYumiConfig(args.sensor, args.port_left, args.port_right, args.bind, delay_cycles=args.delay_cycles,
@@ -48,13 +60,14 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
         from lattebot.sim.virtual_rws import RapidVariables, RwsServer
 
         variables = RapidVariables()
-        rws = RwsServer(variables, args.bind, args.rws_port)
+        rws = _serve(lambda: RwsServer(variables, args.bind, args.rws_port), "--rws-port", args.rws_port)
     snapshot = camera = None
     if args.camera_port is not None:
         from lattebot.sim.virtual_camera import CameraServer, StateSnapshot
 
         snapshot = StateSnapshot(cell)
-        camera = CameraServer(cell, snapshot, args.bind, args.camera_port)
+        camera = _serve(lambda: CameraServer(cell, snapshot, args.bind, args.camera_port), "--camera-port",
+                        args.camera_port)
     from lattebot.egm.realtime import use_fifo
 
     use_fifo(args.realtime)
@@ -75,53 +88,73 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
             camera.close()
     summary = result.summary()
     text = json.dumps(summary, indent=2)
+    from lattebot.outputs import make_dir, write_bytes, write_text
+
     if args.report:
-        Path(args.report).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.report).write_text(text)
+        make_dir(Path(args.report).parent, "--report")
+        write_text(args.report, text)
     if args.log:
+        import io
+
         import numpy as np
 
-        np.savez_compressed(args.log, t=result.t, q=result.q, y=result.y, r=result.r, reply_s=result.reply_s)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, t=result.t, q=result.q, y=result.y, r=result.r, reply_s=result.reply_s)
+        make_dir(Path(args.log).parent, "--log")
+        write_bytes(args.log, buf.getvalue())
     print(text)
     return 0
 
 
+def _serve(make, what: str, port: int):  # type: ignore[no-untyped-def]
+    from lattebot.errors import InputError
+
+    try:
+        return make()
+    except OSError as exc:
+        raise InputError(f"cannot serve {what} {port}: {exc.strerror or exc}; pick another port (0: any free)") from None
+
+
 def _prob(text: str) -> float:
-    v = float(text)
+    from lattebot.arguments import real
+
+    v = real(text)
     if not 0.0 <= v <= 1.0:
         raise argparse.ArgumentTypeError(f"a probability must be 0..1 (0.01 = 1 %), got {text}")
     return v
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
+    from lattebot.arguments import integer, real
+
     p = sub.add_parser("virtual-yumi", help="the MuJoCo workcell as an EGM robot controller on loopback",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sensor", default="127.0.0.1", help="the EGM sensor's address (default loopback)")
-    p.add_argument("--port-left", type=int, default=6511, help="sensor's port for the left arm (default 6511)")
-    p.add_argument("--port-right", type=int, default=6512, help="sensor's port for the right arm (default 6512)")
+    p.add_argument("--port-left", type=integer, default=6511, help="sensor's port for the left arm (default 6511)")
+    p.add_argument("--port-right", type=integer, default=6512, help="sensor's port for the right arm (default 6512)")
     p.add_argument("--bind", default="127.0.0.1", help="local interface to send from (default loopback)")
     p.add_argument("--start", help="trajectory CSV whose first sample the arms start at (default: the ready pose)")
-    p.add_argument("--duration", type=float, help="stop after this many seconds of robot time")
-    p.add_argument("--idle-exit", type=float, default=1.0, help="stop this many s after the sensor's last answer")
-    p.add_argument("--wait", type=float, help="stop if the sensor never answers within this many s")
-    p.add_argument("--delay-cycles", type=int, default=1, help="reference delay line, cycles of 4 ms (default 1)")
-    p.add_argument("--filter-hz", type=float, default=20.0, help="reference low-pass cutoff, Hz (default 20)")
+    p.add_argument("--duration", type=real, help="stop after this many seconds of robot time")
+    p.add_argument("--idle-exit", type=real, default=1.0, help="stop this many s after the sensor's last answer")
+    p.add_argument("--wait", type=real, help="stop if the sensor never answers within this many s")
+    p.add_argument("--delay-cycles", type=integer, default=1, help="reference delay line, cycles of 4 ms (default 1)")
+    p.add_argument("--filter-hz", type=real, default=20.0, help="reference low-pass cutoff, Hz (default 20)")
     g = p.add_argument_group("faults (robot times in s)")
     g.add_argument("--drop", type=_prob, default=0.0, help="probability each packet is lost, each way")
     g.add_argument("--reorder", type=_prob, default=0.0, help="probability a message goes out after the next one")
     g.add_argument("--duplicate", type=_prob, default=0.0, help="probability a message is sent twice")
-    g.add_argument("--stall-at", type=float, help="stop sending for --stall-ms from this robot time")
-    g.add_argument("--stall-ms", type=float, default=20.0, help="stall length (ms, default 20)")
-    g.add_argument("--motors-off-at", type=float, help="motors off (brakes) at this robot time")
-    g.add_argument("--stuck-at", type=float, help="arms stop following the references (motors on) at this time")
-    g.add_argument("--cut-at", type=float, help="stop sending for good at this robot time (a lost link)")
-    g.add_argument("--garbage-at", type=float, help="send one malformed packet per arm at this robot time")
-    g.add_argument("--seed", type=int, default=0, help="random seed of the packet faults")
-    p.add_argument("--rws-port", type=int, metavar="PORT",
+    g.add_argument("--stall-at", type=real, help="stop sending for --stall-ms from this robot time")
+    g.add_argument("--stall-ms", type=real, default=20.0, help="stall length (ms, default 20)")
+    g.add_argument("--motors-off-at", type=real, help="motors off (brakes) at this robot time")
+    g.add_argument("--stuck-at", type=real, help="arms stop following the references (motors on) at this time")
+    g.add_argument("--cut-at", type=real, help="stop sending for good at this robot time (a lost link)")
+    g.add_argument("--garbage-at", type=real, help="send one malformed packet per arm at this robot time")
+    g.add_argument("--seed", type=integer, default=0, help="random seed of the packet faults")
+    p.add_argument("--rws-port", type=integer, metavar="PORT",
                    help="also serve the grippers over RWS on this port of --bind (0: any free port, printed)")
-    p.add_argument("--camera-port", type=int, metavar="PORT",
+    p.add_argument("--camera-port", type=integer, metavar="PORT",
                    help="also serve the overhead RGB-D camera (GET /camera/overhead, an .npz) on this port")
-    p.add_argument("--realtime", type=int, metavar="PRIORITY",
+    p.add_argument("--realtime", type=integer, metavar="PRIORITY",
                    help="run with real-time scheduling (SCHED_FIFO, 1..99); needs root or CAP_SYS_NICE")
     p.add_argument("--report", help="write the JSON summary here too")
     p.add_argument("--log", help="write per-cycle arrays (t, q, y, r, reply_s) to this .npz")

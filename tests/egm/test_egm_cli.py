@@ -101,23 +101,28 @@ def _egm_against_vy(cell, traj, csv, tmp_path, faults):  # type: ignore[no-untyp
     return proc, out, err, result
 
 
-def test_virtual_yumi_command_against_the_sensor(traj):
+def test_virtual_yumi_command_against_the_sensor(traj, tmp_path):
+    start = str(traj.to_csv(tmp_path / "t.csv"))
+    for _ in range(3):
+        report, proc = _sensor_against_vy_command(traj, start)
+        assert proc.returncode == 0, proc.stderr
+        summary = json.loads(proc.stdout)
+        held_up = summary["longest_cycle_ms"] > 80 and "no EgmRobot message" in (report["reason"] or "")
+        if not held_up:  # the shared host, not the protocol: once more
+            break
+    assert summary["references_received"] > 0 and summary["references_outside_limits"] == 0
+    assert report["phase"] == "done", report["reason"]
+
+
+def _sensor_against_vy_command(traj, start):  # type: ignore[no-untyped-def]
     server = EgmSensorServer(Streamer(TrajectorySource(traj), StreamConfig(hold_s=0.1)),
                              SensorConfig(port_left=0, port_right=0, wait_timeout=30))
     out: dict = {}
     thread = threading.Thread(target=lambda: out.update(report=server.run()), daemon=True)
     thread.start()
-    import tempfile
-    from pathlib import Path
-
-    with tempfile.TemporaryDirectory() as d:
-        start = traj.to_csv(Path(d) / "t.csv")
-        proc = subprocess.run([sys.executable, "-m", "lattebot.cli", "virtual-yumi", "--port-left",
-                               str(server.ports["left"]), "--port-right", str(server.ports["right"]), "--start",
-                               str(start), "--idle-exit", "0.25", "--wait", "30", "--drop", "0.01"],
-                              capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, "-m", "lattebot.cli", "virtual-yumi", "--port-left",
+                           str(server.ports["left"]), "--port-right", str(server.ports["right"]), "--start",
+                           start, "--idle-exit", "0.25", "--wait", "30", "--drop", "0.01"],
+                          capture_output=True, text=True, timeout=60)
     thread.join(10)
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
-    assert summary["references_received"] > 0 and summary["references_outside_limits"] == 0
-    assert out["report"]["phase"] == "done"
+    return out["report"], proc
