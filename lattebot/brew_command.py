@@ -35,7 +35,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out/brew", metavar="DIR", help="output directory (default out/brew)")
     p.add_argument("--no-video", dest="video", action="store_false", help="skip video.mp4 (faster)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
-    p.set_defaults(func=run, video=True)
+    p.add_argument("--no-rapid", dest="rapid", action="store_false",
+                   help="skip rapid/T_ROB_L.mod, T_ROB_R.mod (the job as YuMi RAPID modules, docs/rapid.md)")
+    p.set_defaults(func=run, video=True, rapid=True)
 
 
 def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
@@ -56,7 +58,7 @@ def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 def run(args: argparse.Namespace) -> int:
     """Run ``lattebot brew``; returns the exit code."""
     scenario = _scenario(args)
-    report = brew(scenario, Path(args.out), video=args.video, progress=not args.quiet)
+    report = brew(scenario, Path(args.out), video=args.video, progress=not args.quiet, rapid=args.rapid)
     status = "served" if report["success"] else "stopped safely"
     print(f"{status}: {report['pattern']} latte, cycle {report['cycle_time_s']:.1f} s of robot time, "
           f"poured {report['poured_ml']:.0f} ml, spilled {report['spilled_ml']:.1f} ml, "
@@ -67,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict:  # type: ignore[no-untyped-def]
+def brew(scenario, out: Path, video: bool = True, progress: bool = True,  # type: ignore[no-untyped-def]
+         rapid: bool = True) -> dict:
     """Check, run and report one brew; returns the report.json record (with ``files``)."""
     import lattebot.sim  # noqa: F401  (MUJOCO_GL default)
     from lattebot.sim.brew import Brew
@@ -111,6 +114,10 @@ def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict
     d["software_time_s"] = round(time.perf_counter() - wall0, 2)
     d["plan_and_simulate_time_s"] = round(sim_wall, 2)
     d["speed_ratio"] = round(rep.cycle_time_s / max(sim_wall, 1e-9), 2)
+    if rapid and rep.success:
+        from lattebot.rapid_command import brew_modules
+
+        d["rapid"] = brew_modules(out, scenario, d)  # rapid/T_ROB_L.mod, T_ROB_R.mod from trajectory.csv
     (out / "report.json").write_text(json.dumps(d, indent=2, default=_json_default) + "\n")
     return d
 
