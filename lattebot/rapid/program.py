@@ -200,13 +200,8 @@ def module_text(tp: TaskProgram) -> str:
         lines.append(f"    TASK PERS loaddata {name} := {ld.literal()};")
     lines.append("")
     lines.append("    PROC main()")
-    indent = 2
     for ins in tp.body:
-        if isinstance(ins, SyncPoint) and ins.kind == "off":
-            indent = 2
-        lines.append("    " * indent + instruction_text(ins, tp.tool_name))
-        if isinstance(ins, SyncPoint) and ins.kind == "on":
-            indent = 3
+        lines.append("        " + instruction_text(ins, tp.tool_name))
     lines.append("    ENDPROC")
     lines.append("ENDMODULE")
     return "\n".join(lines) + "\n"
