@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     report = Path(args.report) if args.report else Path(args.trajectory).with_name("report.json")
     if args.report and not report.is_file():
         raise InputError(f"--report {args.report!r} does not exist")
-    summary = write_modules(traj, Path(args.out), scenario, _pour_window(report), tol, source=str(args.trajectory))
+    summary = write_modules(traj, Path(args.out), scenario, _pour_window(report), tol, source=Path(args.trajectory).name)
     code = 0
     if args.replay:
         summary["replay"] = replay_check(Path(args.out), traj, scenario)
