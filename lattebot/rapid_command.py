@@ -64,7 +64,7 @@ def write_modules(traj, out: Path, scenario=None, pour: tuple[float, float] | No
     scenario = scenario or load_scenario(None)
     loads = {side: LoadData(m, cog) for side, (m, cog) in held_loads(scenario).items()}
     header = ["lattebot: the planned latte job for ABB YuMi (IRB 14000), both arms (MultiMove).",
-              f"Plan: {source or 'trajectory'} ({traj.duration:.3f} s); scenario {scenario.source}.",
+              f"Plan: {source or 'trajectory'} ({traj.duration:.3f} s); scenario {Path(scenario.source).name}.",
               "Joint targets in degrees: robax = ABB axes 1-6, extax.eax_a = axis 7; see docs/rapid.md.",
               "Loads: the heaviest each vessel gets while held (cup with espresso and milk, pitcher full).",
               "Not in this program: the closed-loop pour (EGM), the camera, the F/T checks and recovery."]

@@ -43,6 +43,9 @@ GRIP_EPS = 1e-6
 #: The SmartGripper's finger speed (m/s): what the plan closes at; used to flag releases the plan
 #: makes faster than a real gripper opens.
 SMARTGRIPPER_SPEED = 0.025
+#: How far inside the tolerance the fit stays, for the rounding of the printed targets (m, rad).
+PRINT_MARGIN_TCP = 5e-6
+PRINT_MARGIN_JOINT = float(np.deg2rad(1e-4))
 #: Gripper changes this close (s) in one rest are one action (a probe, then the squeeze).
 MERGE_GAP = 0.1
 TOOL_NAME = "tSmartGripper"
@@ -90,11 +93,12 @@ class ExportInfo:
 
 
 def _rests(q: np.ndarray, tcp: np.ndarray, tol: Tolerance) -> np.ndarray:
-    """Per step k (k -> k+1), whether the arm is still; re-anchoring bursts count as still."""
-    step = np.abs(np.diff(q, axis=0)).max(axis=1)
-    moving = step > STILL
-    k = 0
-    n = len(moving)
+    """Per step k (k -> k+1), whether the arm is still. A burst of at most JUMP_SAMPLES steps that
+    stays within half the tolerance of the pose the arm came to rest at (the pose the program holds)
+    is the servo re-anchoring, and still."""
+    moving = np.abs(np.diff(q, axis=0)).max(axis=1) > STILL
+    still = ~moving
+    anchor, k, n = 0, 0, len(moving)
     while k < n:
         if not moving[k]:
             k += 1
@@ -102,13 +106,13 @@ def _rests(q: np.ndarray, tcp: np.ndarray, tol: Tolerance) -> np.ndarray:
         e = k
         while e < n and moving[e]:
             e += 1
-        if e - k <= JUMP_SAMPLES:
-            dq = np.abs(q[e] - q[k]).max()
-            dp = np.linalg.norm(tcp[e] - tcp[k])
-            if dq <= tol.joint / 2 and dp <= tol.tcp / 2:
-                moving[k:e] = False
+        if (e - k <= JUMP_SAMPLES and np.abs(q[e] - q[anchor]).max() <= tol.joint / 2
+                and np.linalg.norm(tcp[e] - tcp[anchor]) <= tol.tcp / 2):
+            still[k:e] = True
+        else:
+            anchor = e  # a real move ends here: the next rest holds this pose
         k = e
-    return ~moving
+    return still
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -130,7 +134,9 @@ class _Fitter:
     """Greedy fewest-targets fit of the plan's joint path within the tolerance (both arms' TCPs)."""
 
     def __init__(self, traj: Trajectory, tol: Tolerance) -> None:
-        self.t, self.q, self.tol = traj.t, traj.q, tol
+        # fit a little inside the tolerance: the printed targets (0.0001 deg) move the TCP by a few um
+        self.t, self.q = traj.t, traj.q
+        self.tol = Tolerance(tol.tcp - PRINT_MARGIN_TCP, tol.joint - PRINT_MARGIN_JOINT)
         self.arms = {s: yumi.arm(s) for s in SIDES}
         self.tcp = {s: self.arms[s].fk(traj.q[:, arm_slice(s)], frame="tcp")[:, :3, 3] for s in SIDES}
 
@@ -230,7 +236,7 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
         raise InputError("a trajectory to export needs at least two samples")
     fit = _Fitter(traj, tol)
     t = traj.t
-    still = {s: _rests(traj.q[:, arm_slice(s)], fit.tcp[s], tol) for s in SIDES}
+    still = {s: _rests(traj.q[:, arm_slice(s)], fit.tcp[s], fit.tol) for s in SIDES}
     motion = {s: _runs(~still[s]) for s in SIDES}
     grips = _grip_actions(traj, still)
     clusters = _clusters(motion)

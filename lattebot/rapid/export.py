@@ -85,7 +85,7 @@ def export(traj: Trajectory, out: Path, payloads: dict[str, LoadData], hold_forc
                          f"printed precision {rt.precision_deg} deg")
     replay = replay_trajectory(parsed)
     dev = deviation(replay, traj)
-    if dev.tcp > tol.tcp + 1e-7 or dev.joint > tol.joint + np.deg2rad(rt.precision_deg) + 1e-9:
+    if dev.tcp > tol.tcp or dev.joint > tol.joint:
         raise InputError(f"the program leaves the plan by {dev.tcp * 1e3:.3f} mm / {np.rad2deg(dev.joint):.4f} deg, "
                          f"more than the tolerance {tol.tcp * 1e3:.2f} mm / {np.rad2deg(tol.joint):.2f} deg")
     total = schedule(parsed).total

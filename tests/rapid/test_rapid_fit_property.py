@@ -20,6 +20,9 @@ LOADS = {"left": LoadData(0.2, (0.0, 0.0, 40.0)), "right": LoadData(0.2, (0.0, 0
 
 def _path(amp: np.ndarray, freq: float, duration: float, left_only: bool) -> Trajectory:
     home = np.concatenate([yumi.HOME["left"], yumi.HOME["right"]])
+    lo = np.concatenate([yumi.arm(s).lower for s in ("left", "right")])
+    hi = np.concatenate([yumi.arm(s).upper for s in ("left", "right")])
+    amp = np.minimum(amp, np.minimum(home - lo, hi - home) - 0.02)  # inside the joint limits
     t = np.arange(int(round(duration * 250)) + 1) / 250.0
     s = t / t[-1]
     window = np.sin(np.pi * s) ** 2  # at rest at both ends
