@@ -41,34 +41,54 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _pour_window(report: Path | None) -> tuple[float, float] | None:
-    if report is None or not report.is_file():
-        return None
+def _report(path: Path | None) -> dict:
+    if path is None or not path.is_file():
+        return {}
     try:
-        steps = json.loads(report.read_text()).get("steps", [])
-        pour = next(s for s in steps if s.get("name") == "pour")
+        d = json.loads(path.read_text())
+    except (ValueError, OSError):
+        return {}
+    return d if isinstance(d, dict) else {}
+
+
+def _pour_window(report: dict) -> tuple[float, float] | None:
+    try:
+        pour = next(s for s in report.get("steps", []) if s.get("name") == "pour")
         return float(pour["start_s"]), float(pour["end_s"])
-    except (ValueError, StopIteration, KeyError, TypeError, AttributeError):
+    except (StopIteration, KeyError, TypeError, ValueError, AttributeError):
         return None
 
 
-def write_modules(traj, out: Path, scenario=None, pour: tuple[float, float] | None = None,  # type: ignore[no-untyped-def]
+def write_modules(traj, out: Path, scenario=None, report: dict | None = None,  # type: ignore[no-untyped-def]
                   tol=None, source: str = "") -> dict:
-    """Export ``traj`` (a Trajectory) to ``out``/T_ROB_L.mod, T_ROB_R.mod; returns the summary."""
+    """Export ``traj`` (a Trajectory) to ``out``/T_ROB_L.mod, T_ROB_R.mod; returns the summary.
+    With the brew's ``report``, the loads follow the vessels' contents and the pour is commented;
+    without it, each vessel's load is its heaviest."""
     from lattebot.rapid.export import export
     from lattebot.rapid.program import LoadData
-    from lattebot.sim.replay import held_loads
+    from lattebot.sim.replay import brew_load_schedule, held_loads
     from lattebot.sim.scene import SceneConfig
     from lattebot.task.scenario import load_scenario
 
     scenario = scenario or load_scenario(None)
-    loads = {side: LoadData(m, cog) for side, (m, cog) in held_loads(scenario).items()}
+    report = report or {}
+    try:
+        sched = brew_load_schedule(scenario, report)
+    except (TypeError, ValueError, KeyError, ZeroDivisionError):
+        sched = None
+    if sched is not None:
+        loads: dict = {side: [(t0, name, LoadData(m, cog)) for t0, name, (m, cog) in entries]
+                       for side, entries in sched.items()}
+        load_line = "Loads follow the vessels: cup empty, with the espresso, with the milk; pitcher full, then poured."
+    else:
+        loads = {side: LoadData(m, cog) for side, (m, cog) in held_loads(scenario).items()}
+        load_line = "Loads: the heaviest each vessel gets while held (no brew report: contents unknown)."
     header = ["lattebot: the planned latte job for ABB YuMi (IRB 14000), both arms (MultiMove).",
               f"Plan: {source or 'trajectory'} ({traj.duration:.3f} s); scenario {Path(scenario.source).name}.",
               "Joint targets in degrees: robax = ABB axes 1-6, extax.eax_a = axis 7; see docs/rapid.md.",
-              "Loads: the heaviest each vessel gets while held (cup with espresso and milk, pitcher full).",
+              load_line,
               "Not in this program: the closed-loop pour (EGM), the camera, the F/T checks and recovery."]
-    return export(traj, Path(out), loads, float(SceneConfig().grip_force), tol, pour, header)
+    return export(traj, Path(out), loads, float(SceneConfig().grip_force), tol, _pour_window(report), header)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     report = Path(args.report) if args.report else Path(args.trajectory).with_name("report.json")
     if args.report and not report.is_file():
         raise InputError(f"--report {args.report!r} does not exist")
-    summary = write_modules(traj, Path(args.out), scenario, _pour_window(report), tol, source=Path(args.trajectory).name)
+    summary = write_modules(traj, Path(args.out), scenario, _report(report), tol, source=Path(args.trajectory).name)
     code = 0
     if args.replay:
         summary["replay"] = replay_check(Path(args.out), traj, scenario)
@@ -119,9 +139,8 @@ def brew_modules(out: Path, scenario, report: dict) -> dict:  # type: ignore[no-
     from lattebot.errors import LattebotError
     from lattebot.motion.trajectory import Trajectory
 
-    pour = next(((s["start_s"], s["end_s"]) for s in report.get("steps", []) if s.get("name") == "pour"), None)
     try:
-        s = write_modules(Trajectory.from_csv(out / "trajectory.csv"), out / "rapid", scenario, pour,
+        s = write_modules(Trajectory.from_csv(out / "trajectory.csv"), out / "rapid", scenario, report,
                           source="trajectory.csv")
     except LattebotError as exc:
         print(f"warning: no RAPID modules: {exc}", file=sys.stderr)

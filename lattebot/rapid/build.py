@@ -225,13 +225,30 @@ def _clusters(motion: dict[str, list[tuple[int, int]]]) -> list[tuple[int, int, 
     return [(a, b, s) for a, b, s in out]
 
 
-def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: float,
+#: A load schedule of one arm: (from plan time s, loaddata name, load), in time order.
+LoadSchedule = list[tuple[float, str, LoadData]]
+DEFAULT_LOAD_NAMES = {"left": "ldCup", "right": "ldPitcher"}
+
+
+def _schedule_of(side: str, p: "LoadData | LoadSchedule") -> LoadSchedule:
+    if isinstance(p, LoadData):
+        return [(0.0, DEFAULT_LOAD_NAMES[side], p)]
+    out = sorted(p, key=lambda x: x[0])
+    if not out:
+        raise InputError(f"the {side} arm's load schedule is empty")
+    return out
+
+
+def build_program(traj: Trajectory, payloads: "dict[str, LoadData | LoadSchedule]", hold_force: float,
                   tol: Tolerance | None = None, pour: tuple[float, float] | None = None,
                   header: list[str] | None = None) -> tuple[Program, ExportInfo]:
-    """The MultiMove program of ``traj``. ``payloads``: the load each arm's gripper holds when it
-    closes (keys "left", "right"); ``hold_force`` (N) of every grip; ``pour``: the plan's pour
-    window (s), whose sync block is commented as the nominal pour."""
+    """The MultiMove program of ``traj``. ``payloads``: per arm ("left", "right") the load its
+    gripper holds, or a schedule of loads by plan time (a vessel filled or emptied while held):
+    the one in effect at a grip is switched on with it, a later one before the arm's move under way
+    at its time or the next; ``hold_force`` (N) of every grip; ``pour``: the plan's pour window (s),
+    whose sync block is commented as the nominal pour."""
     tol = tol or Tolerance()
+    schedules = {side: _schedule_of(side, p) for side, p in payloads.items()}
     if len(traj.t) < 2:
         raise InputError("a trajectory to export needs at least two samples")
     fit = _Fitter(traj, tol)
@@ -275,10 +292,15 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
             raise InputError(f"the {g.side} gripper acts at t = {g.t:.3f} s while both arms move together "
                              f"({inside[0]:.3f}-{inside[1]:.3f} s); the export puts gripper actions between moves only")
         events[TASK_OF_SIDE[g.side]].append((int(np.searchsorted(t, g.t)), 2, "grip", g))
+    for side, sched in schedules.items():
+        for t_from, name, _ in sched[1:]:
+            k = int(np.searchsorted(t, t_from))
+            a = next((a for a, b, arms in clusters if side in arms and b >= k), None)
+            if a is not None:
+                events[TASK_OF_SIDE[side]].append((a, -1, "load", name))
 
     tool = ToolData((0.0, 0.0, SMART_GRIPPER_TCP_Z * 1e3), SMART_GRIPPER_MASS,
                     tuple(float(c) * 1e3 for c in SMART_GRIPPER_COG))  # type: ignore[arg-type]
-    load_names = {"left": "ldCup", "right": "ldPitcher"}
     n_ident = 0
     idents: list[str] = []
 
@@ -306,6 +328,7 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
         clock = 0  # sample index this task's program has reached
         n_barrier = 0
         pending_load = None
+        holding = False
         for sample, _, kind, data in evs:
             if kind != "grip" and pending_load is not None and sample >= clock:
                 body.append(GripLoad(pending_load))
@@ -319,6 +342,9 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
                 if key not in sync_names:
                     sync_names[key] = ident("wait")
                 body.append(SyncPoint("wait", sync_names[key], TASKLIST))
+            elif kind == "load":
+                if holding:
+                    pending_load = str(data)
             elif kind == "moves":
                 clock = _moves(body, traj, sl, clock, data, still[side], None)  # type: ignore[arg-type]
             elif kind == "sync":
@@ -339,11 +365,16 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
                 g: GripAction = data  # type: ignore[assignment]
                 if g.closes:
                     body.append(Gripper("g_GripIn", hold_force=hold_force))
-                    pending_load = load_names[side]
+                    sched = schedules.get(side)
+                    if sched is not None:  # the load in effect at the grip (the first one before any)
+                        pending_load = next((n for t0, n, _ in reversed(sched) if t0 <= g.t), sched[0][1])
+                    holding = True
                 else:
                     body.append(Gripper("g_MoveTo", g.opening * 1e3))
-                    if g.from_opening > 0 and any(x.side == side and x.closes and x.t < g.t for x in grips):
+                    if holding:
                         body.append(GripLoad("load0"))
+                        pending_load = None
+                    holding = False
         if pending_load is not None:
             body.append(GripLoad(pending_load))
         if clock < len(t) - 1:
@@ -359,7 +390,7 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
     for task in TASKS:
         side = "left" if task == "T_ROB_L" else "right"
         tasks[task] = TaskProgram(task, TASKLIST, TASKS, list(idents), TOOL_NAME, tool,
-                                  {load_names[side]: payloads[side]} if side in payloads else {},
+                                  {n: ld for _, n, ld in schedules.get(side, [])},
                                   programs[task], header=list(header or []))
     prog = Program(tasks)
     info = ExportInfo(traj.duration, {task: len(prog.moves(task)) - 1 for task in TASKS}, sync_blocks, grips, info_fast)

@@ -53,16 +53,18 @@ def parse_program(texts: dict[str, str]) -> tuple[Program, dict[str, set[str]]]:
     return Program(tasks), used
 
 
-def _check_payloads(payloads: dict[str, LoadData]) -> None:
-    for side, ld in payloads.items():
-        if not (np.isfinite(ld.mass) and 0 < ld.mass <= PAYLOAD_LIMIT):
-            raise InputError(f"the {side} arm's payload {ld.mass} kg is outside (0, {PAYLOAD_LIMIT}] kg (YuMi's limit)")
+def _check_payloads(payloads: dict) -> None:
+    for side, p in payloads.items():
+        for ld in ([p] if isinstance(p, LoadData) else [x[2] for x in p]):
+            if not (np.isfinite(ld.mass) and 0 < ld.mass <= PAYLOAD_LIMIT):
+                raise InputError(f"the {side} arm's payload {ld.mass} kg is outside (0, {PAYLOAD_LIMIT}] kg (YuMi's limit)")
 
 
-def export(traj: Trajectory, out: Path, payloads: dict[str, LoadData], hold_force: float,
+def export(traj: Trajectory, out: Path, payloads: dict, hold_force: float,
            tol: Tolerance | None = None, pour: tuple[float, float] | None = None,
            header: list[str] | None = None) -> dict:
-    """Write ``out``/T_ROB_L.mod and T_ROB_R.mod for ``traj``; returns the export summary (moves,
+    """Write ``out``/T_ROB_L.mod and T_ROB_R.mod for ``traj`` (``payloads``: per arm a LoadData or a
+    load schedule, see :func:`lattebot.rapid.build.build_program`); returns the export summary (moves,
     sync blocks, timing, round trip, deviation). Raises :class:`InputError` (or a
     :class:`JointLimitError`) before writing anything when the plan or the program fails a check."""
     tol = tol or Tolerance()

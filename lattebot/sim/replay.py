@@ -26,32 +26,59 @@ def workcell_for(scenario: Scenario, visual_meshes: str = "coarse") -> Workcell:
                                       pitcher_milk_ml=scenario.milk_ml + MILK_RESERVE_ML))
 
 
-def held_loads(scenario: Scenario) -> dict[str, tuple[float, tuple[float, float, float]]]:
-    """The heaviest load each gripper holds in a brew of ``scenario``: the cup (left) with the
-    espresso and all the milk, the pitcher (right) full. Mass (kg) and centre of gravity (mm) in
-    the TCP frame of the brew's grips, from the workcell's bodies."""
+def vessel_load(cell: Workcell, vessel: str, ml: float, density: float) -> tuple[float, tuple[float, float, float]]:
+    """A vessel of the workcell holding ``ml`` of liquid (kg/m^3) as its gripper holds it: mass (kg)
+    and centre of gravity (mm) in the TCP frame of the brew's grip (the cup in the left gripper, the
+    pitcher in the right), from the workcell's bodies."""
     import mujoco
 
-    from lattebot.sim.brew import MILK_RESERVE_ML, Grips
+    from lattebot.sim.brew import Grips
 
-    cell = workcell_for(scenario)
-    grips = Grips.of(cell)
+    grip = getattr(Grips.of(cell), vessel)
     m = cell.model
-    out = {}
-    milk_in_cup = scenario.espresso_ml + scenario.milk_ml
-    density = (scenario.espresso_ml * COFFEE_DENSITY + scenario.milk_ml * MILK_DENSITY) / milk_in_cup
-    for side, vessel, ml, rho, grip in (("left", "cup", milk_in_cup, density, grips.cup),
-                                       ("right", "pitcher", scenario.milk_ml + MILK_RESERVE_ML, MILK_DENSITY,
-                                        grips.pitcher)):
-        cell.set_liquid(vessel, ml, rho)
-        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, vessel)
-        lb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{vessel}_liquid")
-        shell, liquid = float(m.body_mass[b]), float(m.body_mass[lb])
-        com = (shell * m.body_ipos[b] + liquid * (m.body_pos[lb] + m.body_ipos[lb])) / (shell + liquid)
-        inv = np.linalg.inv(grip)
-        cog = inv[:3, :3] @ com + inv[:3, 3]
-        out[side] = (shell + liquid, tuple(float(v) * 1e3 for v in cog))
-    return out
+    cell.set_liquid(vessel, ml, density)
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, vessel)
+    lb = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{vessel}_liquid")
+    shell, liquid = float(m.body_mass[b]), float(m.body_mass[lb])
+    com = (shell * m.body_ipos[b] + liquid * (m.body_pos[lb] + m.body_ipos[lb])) / (shell + liquid)
+    inv = np.linalg.inv(grip)
+    cog = inv[:3, :3] @ com + inv[:3, 3]
+    return shell + liquid, tuple(float(v) * 1e3 for v in cog)  # type: ignore[return-value]
+
+
+def held_loads(scenario: Scenario) -> dict[str, tuple[float, tuple[float, float, float]]]:
+    """The heaviest load each gripper holds in a brew of ``scenario``: the cup (left) with the
+    espresso and all the milk, the pitcher (right) full (see :func:`vessel_load`)."""
+    from lattebot.sim.brew import MILK_RESERVE_ML
+
+    in_cup = scenario.espresso_ml + scenario.milk_ml
+    density = (scenario.espresso_ml * COFFEE_DENSITY + scenario.milk_ml * MILK_DENSITY) / in_cup
+    cell = workcell_for(scenario)
+    return {"left": vessel_load(cell, "cup", in_cup, density),
+            "right": vessel_load(cell, "pitcher", scenario.milk_ml + MILK_RESERVE_ML, MILK_DENSITY)}
+
+
+def brew_load_schedule(scenario: Scenario, report: dict) -> dict[str, list[tuple[float, str, tuple]]] | None:
+    """Each gripper's load through a brew, from its report: the cup empty at the grasp, with the
+    espresso from the end of the espresso step, with the milk poured from the end of the pour; the
+    pitcher full, then less the milk poured. Entries (from plan time s, name, (kg, cog mm)); None
+    when the report lacks those steps."""
+    from lattebot.sim.brew import MILK_RESERVE_ML
+
+    steps = {s.get("name"): s for s in report.get("steps", [])}
+    esp, pour = steps.get("espresso + pick pitcher"), steps.get("pour")
+    poured = report.get("poured_ml")
+    if esp is None or pour is None or poured is None:
+        return None
+    e_ml, full = scenario.espresso_ml, scenario.milk_ml + MILK_RESERVE_ML
+    mix = (e_ml * COFFEE_DENSITY + poured * MILK_DENSITY) / (e_ml + poured)
+    cell = workcell_for(scenario)
+    return {"left": [(0.0, "ldCup", vessel_load(cell, "cup", 0.0, COFFEE_DENSITY)),
+                     (float(esp["end_s"]), "ldCupEspresso", vessel_load(cell, "cup", e_ml, COFFEE_DENSITY)),
+                     (float(pour["end_s"]), "ldCupLatte", vessel_load(cell, "cup", e_ml + poured, mix))],
+            "right": [(0.0, "ldPitcher", vessel_load(cell, "pitcher", full, MILK_DENSITY)),
+                      (float(pour["end_s"]), "ldPitcherPoured",
+                       vessel_load(cell, "pitcher", max(0.0, full - poured), MILK_DENSITY))]}
 
 
 def replay(traj: Trajectory, scenario: Scenario, contact_limit: float = 15.0) -> dict:

@@ -44,6 +44,12 @@ def test_the_brews_program_parses_lints_round_trips_and_keeps_time_and_tolerance
     assert dev.tcp <= 0.0007 + 1e-7 and dev.joint <= np.deg2rad(0.17 + 0.5e-4) + 1e-9
     assert abs(schedule(program).total - plan.duration) <= 0.02 * plan.duration
     assert "EGM" in texts["T_ROB_R"] and texts["T_ROB_L"].count("SyncMoveOn") >= 1
+    # the loads follow the vessels: empty cup, with the espresso, with the milk; the pitcher poured
+    order = [ln.strip() for ln in texts["T_ROB_L"].splitlines() if ln.strip().startswith("GripLoad")]
+    assert order == ["GripLoad load0;", "GripLoad ldCup;", "GripLoad ldCupEspresso;", "GripLoad ldCupLatte;",
+                     "GripLoad load0;"]
+    order = [ln.strip() for ln in texts["T_ROB_R"].splitlines() if ln.strip().startswith("GripLoad")]
+    assert order == ["GripLoad load0;", "GripLoad ldPitcher;", "GripLoad ldPitcherPoured;", "GripLoad load0;"]
 
 
 def test_the_brews_program_replays_in_the_workcell_without_contact(brewed):

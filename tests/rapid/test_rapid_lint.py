@@ -125,3 +125,30 @@ def test_lint_rule_unused_external_axes_are_9e9(texts):
     line = next(ln for ln in texts["T_ROB_R"].splitlines() if "MoveAbsJ [[" in ln and "\\T" in ln)
     bad = _break(texts, "T_ROB_R", line, line.replace(",9E9,9E9,9E9,9E9,9E9]", ",0,9E9,9E9,9E9,9E9]", 1))
     assert any("9E9" in p for p in _lint(bad))
+
+
+def test_a_load_schedule_switches_the_load_before_the_move_under_way_and_load0_at_the_release():
+    plan = job()
+    cup, full = LoadData(0.2, (0.0, 0.0, 40.0)), LoadData(0.3, (0.0, 0.0, 45.0))
+    # the left grips at 2.3 s, lifts from 2.6 s; its load grows at 2.7 s (during the lift)
+    program, _ = build_program(plan, {"left": [(0.0, "ldCup", cup), (2.7, "ldCupFull", full)],
+                                      "right": LOADS["right"]}, 20.0)
+    text = module_text(program.tasks["T_ROB_L"])
+    lines = [ln.strip() for ln in text.splitlines()]
+    grip = lines.index("g_GripIn \\holdForce:=20 \\NoWait;")
+    assert lines[grip + 1] == "GripLoad ldCup;"
+    switch = lines.index("GripLoad ldCupFull;")
+    assert switch > grip and lines[switch + 1].startswith("MoveAbsJ")  # before the lift, which is under way at 2.7 s
+    release = lines.index("g_MoveTo 25 \\NoWait;")
+    assert lines[release + 1] == "GripLoad load0;" and release > switch
+    assert "TASK PERS loaddata ldCupFull := [0.3,[0,0,45],[1,0,0,0],0,0,0];" in text
+    parsed, used = parse_program({t: module_text(program.tasks[t]) for t in TASKS})
+    assert lint(parsed, used) == []
+
+
+def test_a_payload_over_half_a_kilo_is_refused(tmp_path):
+    from lattebot.rapid.export import export
+
+    with pytest.raises(InputError, match="0.5"):
+        export(job(), tmp_path / "r", {"left": LoadData(0.6, (0.0, 0.0, 40.0))}, 20.0)
+    assert not (tmp_path / "r").exists()
