@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     summary = write_modules(traj, Path(args.out), scenario, _report(report), tol, source=Path(args.trajectory).name)
     code = 0
     if args.replay:
-        summary["replay"] = replay_check(Path(args.out), traj, scenario)
+        summary["replay"] = replay_check(Path(args.out), traj, scenario, progress=True)
         code = 0 if summary["replay"]["ok"] else 3
     print(json.dumps(summary, indent=2))
     for w in summary["warnings"]:
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
-def replay_check(out: Path, plan, scenario) -> dict:  # type: ignore[no-untyped-def]
+def replay_check(out: Path, plan, scenario, progress: bool = False) -> dict:  # type: ignore[no-untyped-def]
     """Parse the written modules, interpolate them, check limits and clearance, run them in MuJoCo."""
     from lattebot.rapid.export import parse_program
     from lattebot.rapid.program import TASKS
@@ -125,7 +125,7 @@ def replay_check(out: Path, plan, scenario) -> dict:  # type: ignore[no-untyped-
     program, _ = parse_program({t: (out / f"{t}.mod").read_text() for t in TASKS})
     traj = replay_trajectory(program)
     checks = replay_checks(traj, plan)
-    sim = replay(traj, scenario)
+    sim = replay(traj, scenario, progress=progress)
     ok = not checks.problems and sim["completed"] and sim["unexpected_contacts"] == 0
     return {"ok": ok, "problems": checks.problems,
             "min_clearance_mm": round(checks.clearance * 1e3, 3), "min_clearance_pair": checks.clearance_pair,

@@ -81,11 +81,29 @@ def brew_load_schedule(scenario: Scenario, report: dict) -> dict[str, list[tuple
                        vessel_load(cell, "pitcher", max(0.0, full - poured), MILK_DENSITY))]}
 
 
-def replay(traj: Trajectory, scenario: Scenario, contact_limit: float = 15.0) -> dict:
+def replay(traj: Trajectory, scenario: Scenario, contact_limit: float = 15.0, progress: bool = False) -> dict:
     """Execute ``traj`` open loop in the workcell of ``scenario`` (the arms start at its first
-    sample); returns whether it completed, its unexpected contacts and where the cup ended."""
+    sample); returns whether it completed, its unexpected contacts and where the cup ended.
+    ``progress``: a progress bar (stderr) over the trajectory's time."""
     cell = workcell_for(scenario)
-    result = execute(cell, traj, RunConfig(contact_limit=contact_limit, hold_after=0.5))
+    bar, on_setpoint = None, None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(traj.duration, 1), desc="replaying in the workcell", unit="s robot time")
+
+        def on_setpoint(c, t):  # type: ignore[no-untyped-def]
+            if int(t * 250) % 25 == 0:
+                bar.n = min(bar.total, round(t - t0, 1))
+                bar.refresh()
+            return None
+
+        t0 = float(cell.data.time)
+    try:
+        result = execute(cell, traj, RunConfig(contact_limit=contact_limit, hold_after=0.5), on_setpoint=on_setpoint)
+    finally:
+        if bar is not None:
+            bar.close()
     cup = cell.body_position("cup")
     summary = result.summary()
     return {"completed": result.completed, "stop_reason": result.stop_reason,
