@@ -77,3 +77,10 @@ def test_a_nan_tolerance_is_refused(tmp_path, capsys):
     job().to_csv(tmp_path / "t.csv")
     code, err = _run(capsys, "--trajectory", tmp_path / "t.csv", "--out", tmp_path / "r", "--tcp-tolerance", "nan")
     assert code == 2 and len(err.splitlines()) == 1
+
+
+def test_brew_writes_the_modules_unless_no_rapid():
+    from lattebot.cli import build_parser
+
+    assert build_parser().parse_args(["brew"]).rapid is True
+    assert build_parser().parse_args(["brew", "--no-rapid"]).rapid is False
