@@ -37,6 +37,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="largest TCP deviation of the program from the plan (mm, default 0.7)")
     p.add_argument("--joint-tolerance", type=float, default=0.17, metavar="DEG",
                    help="largest joint deviation of the program from the plan (deg, default 0.17)")
+    p.add_argument("--gripper-wait", choices=["plan", "rated"], default="plan",
+                   help="plan: the plan's time after each gripper action (default; the program's time is the "
+                        "plan's); rated: wait after each opening until a SmartGripper at 25 mm/s can be open")
     p.add_argument("--replay", action="store_true", help="also replay the program in the MuJoCo workcell")
     p.set_defaults(func=run)
 
@@ -60,7 +63,7 @@ def _pour_window(report: dict) -> tuple[float, float] | None:
 
 
 def write_modules(traj, out: Path, scenario=None, report: dict | None = None,  # type: ignore[no-untyped-def]
-                  tol=None, source: str = "") -> dict:
+                  tol=None, source: str = "", gripper_wait: str = "plan") -> dict:
     """Export ``traj`` (a Trajectory) to ``out``/T_ROB_L.mod, T_ROB_R.mod; returns the summary.
     With the brew's ``report``, the loads follow the vessels' contents and the pour is commented;
     without it, each vessel's load is its heaviest."""
@@ -88,7 +91,10 @@ def write_modules(traj, out: Path, scenario=None, report: dict | None = None,  #
               "Joint targets in degrees: robax = ABB axes 1-6, extax.eax_a = axis 7; see docs/rapid.md.",
               load_line,
               "Not in this program: the closed-loop pour (EGM), the camera, the F/T checks and recovery."]
-    return export(traj, Path(out), loads, float(SceneConfig().grip_force), tol, _pour_window(report), header)
+    if gripper_wait == "rated":
+        header.append("Gripper openings wait for a SmartGripper at 25 mm/s: the program runs longer than the plan.")
+    return export(traj, Path(out), loads, float(SceneConfig().grip_force), tol, _pour_window(report), header,
+                  gripper_wait)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -104,7 +110,8 @@ def run(args: argparse.Namespace) -> int:
     report = Path(args.report) if args.report else Path(args.trajectory).with_name("report.json")
     if args.report and not report.is_file():
         raise InputError(f"--report {args.report!r} does not exist")
-    summary = write_modules(traj, Path(args.out), scenario, _report(report), tol, source=Path(args.trajectory).name)
+    summary = write_modules(traj, Path(args.out), scenario, _report(report), tol, source=Path(args.trajectory).name,
+                            gripper_wait=args.gripper_wait)
     code = 0
     if args.replay:
         summary["replay"] = replay_check(Path(args.out), traj, scenario, progress=True)

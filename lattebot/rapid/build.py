@@ -241,12 +241,17 @@ def _schedule_of(side: str, p: "LoadData | LoadSchedule") -> LoadSchedule:
 
 def build_program(traj: Trajectory, payloads: "dict[str, LoadData | LoadSchedule]", hold_force: float,
                   tol: Tolerance | None = None, pour: tuple[float, float] | None = None,
-                  header: list[str] | None = None) -> tuple[Program, ExportInfo]:
+                  header: list[str] | None = None, gripper_wait: str = "plan") -> tuple[Program, ExportInfo]:
     """The MultiMove program of ``traj``. ``payloads``: per arm ("left", "right") the load its
     gripper holds, or a schedule of loads by plan time (a vessel filled or emptied while held):
     the one in effect at a grip is switched on with it, a later one before the arm's move under way
     at its time or the next; ``hold_force`` (N) of every grip; ``pour``: the plan's pour window (s),
-    whose sync block is commented as the nominal pour."""
+    whose sync block is commented as the nominal pour. ``gripper_wait``: "plan" keeps the plan's
+    time after every gripper action; "rated" adds a ``WaitTime`` after each opening the plan makes
+    faster than a SmartGripper at 25 mm/s, so the arm moves on only when the fingers can be open (the
+    program then runs longer than the plan)."""
+    if gripper_wait not in ("plan", "rated"):
+        raise InputError(f"gripper_wait must be 'plan' or 'rated', got {gripper_wait!r}")
     tol = tol or Tolerance()
     schedules = {side: _schedule_of(side, p) for side, p in payloads.items()}
     if len(traj.t) < 2:
@@ -371,6 +376,10 @@ def build_program(traj: Trajectory, payloads: "dict[str, LoadData | LoadSchedule
                     holding = True
                 else:
                     body.append(Gripper("g_MoveTo", g.opening * 1e3))
+                    extra = abs(g.opening - g.from_opening) / SMARTGRIPPER_SPEED - g.plan_s
+                    if gripper_wait == "rated" and extra > 1e-9:
+                        body.append(Comment(f"the SmartGripper's rated travel time: {extra:.3f} s more than the plan"))
+                        body.append(Wait(round(extra + 0.0005, 3)))
                     if holding:
                         body.append(GripLoad("load0"))
                         pending_load = None

@@ -62,7 +62,7 @@ def _check_payloads(payloads: dict) -> None:
 
 def export(traj: Trajectory, out: Path, payloads: dict, hold_force: float,
            tol: Tolerance | None = None, pour: tuple[float, float] | None = None,
-           header: list[str] | None = None) -> dict:
+           header: list[str] | None = None, gripper_wait: str = "plan") -> dict:
     """Write ``out``/T_ROB_L.mod and T_ROB_R.mod for ``traj`` (``payloads``: per arm a LoadData or a
     load schedule, see :func:`lattebot.rapid.build.build_program`); returns the export summary (moves,
     sync blocks, timing, round trip, deviation). Raises :class:`InputError` (or a
@@ -91,8 +91,25 @@ def export(traj: Trajectory, out: Path, payloads: dict, hold_force: float,
         raise InputError(f"the program leaves the plan by {dev.tcp * 1e3:.3f} mm / {np.rad2deg(dev.joint):.4f} deg, "
                          f"more than the tolerance {tol.tcp * 1e3:.2f} mm / {np.rad2deg(tol.joint):.2f} deg")
     total = schedule(parsed).total
+    rated_total = None
+    if gripper_wait == "rated":
+        # the checks above ran on the plan-timed program; the rated one differs only by the waits
+        # added after the fast releases: it must parse and lint as well
+        program, _ = build_program(traj, payloads, hold_force, tol, pour, header, gripper_wait="rated")
+        texts = {task: module_text(program.tasks[task]) for task in TASKS}
+        rated, used = parse_program(texts)
+        problems = lint(rated, used)
+        if problems:
+            raise InputError(f"the exported program fails the lint ({len(problems)} problems): {problems[0]}")
+        rated_total = schedule(rated).total
     _write_atomically(out, {f"{task}.mod": texts[task] for task in TASKS})
-    return summary(info, total, rt, dev, tol, out)
+    out_summary = summary(info, total, rt, dev, tol, out)
+    if rated_total is not None:
+        out_summary["plan_timed_program_time_s"] = out_summary["program_time_s"]
+        out_summary["program_time_s"] = round(rated_total, 3)
+        out_summary["time_difference_percent"] = round(100.0 * (rated_total - info.plan_duration) / info.plan_duration, 3)
+        out_summary["gripper_wait"] = "rated"
+    return out_summary
 
 
 def summary(info: ExportInfo, total: float, rt, dev, tol: Tolerance, out: Path) -> dict:  # type: ignore[no-untyped-def]

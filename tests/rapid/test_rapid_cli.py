@@ -84,3 +84,30 @@ def test_brew_writes_the_modules_unless_no_rapid():
 
     assert build_parser().parse_args(["brew"]).rapid is True
     assert build_parser().parse_args(["brew", "--no-rapid"]).rapid is False
+
+
+def test_rated_gripper_waits_lengthen_the_program_after_fast_openings(tmp_path, capsys):
+    import json
+
+    from lattebot.rapid.export import parse_program
+    from lattebot.rapid.lint import lint
+    from lattebot.rapid.program import TASKS, schedule
+
+    tr = job()
+    g = tr.gripper.copy()
+    g[-125:-40, 0] = 0.0  # the left still holds; it opens 0 -> 25 mm 0.16 s before the end
+    g[-40:, 0] = 0.025
+    Trajectory(tr.t, tr.q, tr.qd, tr.qdd, g).to_csv(tmp_path / "t.csv")
+    summary, total = {}, {}
+    for mode in ("plan", "rated"):
+        assert main(["rapid", "--trajectory", str(tmp_path / "t.csv"), "--out", str(tmp_path / mode),
+                     "--gripper-wait", mode]) == 0
+        summary[mode] = json.loads(capsys.readouterr().out)
+        program, used = parse_program({t: (tmp_path / mode / f"{t}.mod").read_text() for t in TASKS})
+        assert lint(program, used) == []
+        total[mode] = schedule(program).total
+    assert total["plan"] == pytest.approx(tr.duration, abs=1e-3)
+    # a SmartGripper opens those 5 mm (from the 20 mm it closed from) in 0.2 s: 0.044 s more than the plan gives
+    assert total["rated"] == pytest.approx(tr.duration + 0.045, abs=1e-3)
+    assert summary["rated"]["program_time_s"] == pytest.approx(total["rated"], abs=1e-3)
+    assert summary["plan"]["warnings"] and "WaitTime 0.045;" in (tmp_path / "rated" / "T_ROB_L.mod").read_text()
