@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lattebot.arguments import real
 from lattebot.errors import InputError
 
 
@@ -33,9 +34,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    "(vessel loads, props for --replay; default: the shipped one)")
     p.add_argument("--report", metavar="FILE.json", help="the brew's report.json (the pour's window for the "
                    "module's comments; default: report.json beside the trajectory, if there)")
-    p.add_argument("--tcp-tolerance", type=float, default=0.7, metavar="MM",
+    p.add_argument("--tcp-tolerance", type=real, default=0.7, metavar="MM",
                    help="largest TCP deviation of the program from the plan (mm, default 0.7)")
-    p.add_argument("--joint-tolerance", type=float, default=0.17, metavar="DEG",
+    p.add_argument("--joint-tolerance", type=real, default=0.17, metavar="DEG",
                    help="largest joint deviation of the program from the plan (deg, default 0.17)")
     p.add_argument("--gripper-wait", choices=["plan", "rated"], default="plan",
                    help="plan: the plan's time after each gripper action (default; the program's time is the "
@@ -104,17 +105,20 @@ def run(args: argparse.Namespace) -> int:
 
     if not (np.isfinite(args.tcp_tolerance) and np.isfinite(args.joint_tolerance)):
         raise InputError("tolerances must be numbers (mm, deg)")
+    from lattebot.outputs import output_dir
+
+    out = output_dir(args.out, "--out")  # refused before any work; nothing is created yet
     tol = Tolerance(args.tcp_tolerance * 1e-3, float(np.deg2rad(args.joint_tolerance)))
     traj = Trajectory.from_csv(args.trajectory)
     scenario = load_scenario(args.scenario)
     report = Path(args.report) if args.report else Path(args.trajectory).with_name("report.json")
     if args.report and not report.is_file():
         raise InputError(f"--report {args.report!r} does not exist")
-    summary = write_modules(traj, Path(args.out), scenario, _report(report), tol, source=Path(args.trajectory).name,
+    summary = write_modules(traj, out, scenario, _report(report), tol, source=Path(args.trajectory).name,
                             gripper_wait=args.gripper_wait)
     code = 0
     if args.replay:
-        summary["replay"] = replay_check(Path(args.out), traj, scenario, progress=True)
+        summary["replay"] = replay_check(out, traj, scenario, progress=True)
         code = 0 if summary["replay"]["ok"] else 3
     print(json.dumps(summary, indent=2))
     for w in summary["warnings"]:

@@ -70,7 +70,7 @@ def test_an_unwritable_output_under_a_file_is_refused(tmp_path, capsys):
     job().to_csv(tmp_path / "t.csv")
     (tmp_path / "f").write_text("x")
     code, err = _run(capsys, "--trajectory", tmp_path / "t.csv", "--out", tmp_path / "f" / "sub")
-    assert code == 2 and len(err.splitlines()) == 1 and "cannot create" in err
+    assert code == 2 and len(err.splitlines()) == 1 and "is a file" in err
 
 
 def test_a_nan_tolerance_is_refused(tmp_path, capsys):
