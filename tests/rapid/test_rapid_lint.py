@@ -152,3 +152,31 @@ def test_a_payload_over_half_a_kilo_is_refused(tmp_path):
     with pytest.raises(InputError, match="0.5"):
         export(job(), tmp_path / "r", {"left": LoadData(0.6, (0.0, 0.0, 40.0))}, 20.0)
     assert not (tmp_path / "r").exists()
+
+
+def test_lint_rule_positive_t(texts):
+    line = next(ln for ln in texts["T_ROB_L"].splitlines() if "\\T:=" in ln)
+    t = re.search(r"\\T:=([\d.]+)", line).group(1)
+    bad = _break(texts, "T_ROB_L", line, line.replace(f"\\T:={t},", "\\T:=0,"))
+    assert any("positive \\T" in p for p in _lint(bad))
+
+
+def test_lint_rule_gripper_positions_and_forces(texts):
+    bad = _break(texts, "T_ROB_L", "g_GripIn \\holdForce:=20", "g_GripIn \\holdForce:=35")
+    assert any("hold force" in p for p in _lint(bad))
+    bad = _break(texts, "T_ROB_L", "g_MoveTo 25 \\NoWait;", "g_MoveTo 40 \\NoWait;")
+    assert any("0-25 mm" in p for p in _lint(bad))
+
+
+def test_lint_rule_declared_loads_and_tool(texts):
+    bad = _break(texts, "T_ROB_L", "GripLoad ldCup;", "GripLoad ldMug;")
+    assert any("not a declared loaddata" in p for p in _lint(bad))
+    line = next(ln for ln in texts["T_ROB_R"].splitlines() if "MoveAbsJ" in ln)
+    bad = _break(texts, "T_ROB_R", line, line.replace("tSmartGripper;", "tool0;"))
+    assert any("undeclared tools" in p for p in _lint(bad))
+
+
+def test_lint_rule_sync_points_inside_a_block_and_unbalanced_blocks(texts):
+    bad = _break(texts, "T_ROB_L", "SyncMoveOff off_3;", "")
+    problems = _lint(bad)
+    assert any("never switched off" in p for p in problems)
