@@ -43,6 +43,11 @@ GRIP_EPS = 1e-6
 #: The SmartGripper's finger speed (m/s): what the plan closes at; used to flag releases the plan
 #: makes faster than a real gripper opens.
 SMARTGRIPPER_SPEED = 0.025
+#: How far inside the tolerance the fit stays, for the rounding of the printed targets (m, rad).
+PRINT_MARGIN_TCP = 5e-6
+PRINT_MARGIN_JOINT = float(np.deg2rad(1e-4))
+#: Gripper changes this close (s) in one rest are one action (a probe, then the squeeze).
+MERGE_GAP = 0.1
 TOOL_NAME = "tSmartGripper"
 TASKLIST = "tl_yumi"
 
@@ -88,11 +93,12 @@ class ExportInfo:
 
 
 def _rests(q: np.ndarray, tcp: np.ndarray, tol: Tolerance) -> np.ndarray:
-    """Per step k (k -> k+1), whether the arm is still; re-anchoring bursts count as still."""
-    step = np.abs(np.diff(q, axis=0)).max(axis=1)
-    moving = step > STILL
-    k = 0
-    n = len(moving)
+    """Per step k (k -> k+1), whether the arm is still. A burst of at most JUMP_SAMPLES steps that
+    stays within half the tolerance of the pose the arm came to rest at (the pose the program holds)
+    is the servo re-anchoring, and still."""
+    moving = np.abs(np.diff(q, axis=0)).max(axis=1) > STILL
+    still = ~moving
+    anchor, k, n = 0, 0, len(moving)
     while k < n:
         if not moving[k]:
             k += 1
@@ -100,13 +106,13 @@ def _rests(q: np.ndarray, tcp: np.ndarray, tol: Tolerance) -> np.ndarray:
         e = k
         while e < n and moving[e]:
             e += 1
-        if e - k <= JUMP_SAMPLES:
-            dq = np.abs(q[e] - q[k]).max()
-            dp = np.linalg.norm(tcp[e] - tcp[k])
-            if dq <= tol.joint / 2 and dp <= tol.tcp / 2:
-                moving[k:e] = False
+        if (e - k <= JUMP_SAMPLES and np.abs(q[e] - q[anchor]).max() <= tol.joint / 2
+                and np.linalg.norm(tcp[e] - tcp[anchor]) <= tol.tcp / 2):
+            still[k:e] = True
+        else:
+            anchor = e  # a real move ends here: the next rest holds this pose
         k = e
-    return ~moving
+    return still
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -128,7 +134,9 @@ class _Fitter:
     """Greedy fewest-targets fit of the plan's joint path within the tolerance (both arms' TCPs)."""
 
     def __init__(self, traj: Trajectory, tol: Tolerance) -> None:
-        self.t, self.q, self.tol = traj.t, traj.q, tol
+        # fit a little inside the tolerance: the printed targets (0.0001 deg) move the TCP by a few um
+        self.t, self.q = traj.t, traj.q
+        self.tol = Tolerance(tol.tcp - PRINT_MARGIN_TCP, tol.joint - PRINT_MARGIN_JOINT)
         self.arms = {s: yumi.arm(s) for s in SIDES}
         self.tcp = {s: self.arms[s].fk(traj.q[:, arm_slice(s)], frame="tcp")[:, :3, 3] for s in SIDES}
 
@@ -188,7 +196,9 @@ def _grip_actions(traj: Trajectory, still: dict[str, np.ndarray]) -> list[GripAc
                 raise InputError(f"the {side} gripper moves at t = {traj.t[a + 1]:.3f} s while its arm moves; "
                                  "the export needs gripper actions while the arm stands still")
             e = k
-            while e + 1 < len(changes) and changes[e + 1][1] <= rest[1]:
+            # a probing close and the squeeze right after it are one grip
+            while (e + 1 < len(changes) and changes[e + 1][1] <= rest[1] and g[changes[e][1]] > GRIP_EPS
+                   and traj.t[changes[e + 1][0]] - traj.t[changes[e][1]] <= MERGE_GAP):
                 e += 1
             end = changes[e][1]
             final = float(g[end])
@@ -215,18 +225,40 @@ def _clusters(motion: dict[str, list[tuple[int, int]]]) -> list[tuple[int, int, 
     return [(a, b, s) for a, b, s in out]
 
 
-def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: float,
+#: A load schedule of one arm: (from plan time s, loaddata name, load), in time order.
+LoadSchedule = list[tuple[float, str, LoadData]]
+DEFAULT_LOAD_NAMES = {"left": "ldCup", "right": "ldPitcher"}
+
+
+def _schedule_of(side: str, p: "LoadData | LoadSchedule") -> LoadSchedule:
+    if isinstance(p, LoadData):
+        return [(0.0, DEFAULT_LOAD_NAMES[side], p)]
+    out = sorted(p, key=lambda x: x[0])
+    if not out:
+        raise InputError(f"the {side} arm's load schedule is empty")
+    return out
+
+
+def build_program(traj: Trajectory, payloads: "dict[str, LoadData | LoadSchedule]", hold_force: float,
                   tol: Tolerance | None = None, pour: tuple[float, float] | None = None,
-                  header: list[str] | None = None) -> tuple[Program, ExportInfo]:
-    """The MultiMove program of ``traj``. ``payloads``: the load each arm's gripper holds when it
-    closes (keys "left", "right"); ``hold_force`` (N) of every grip; ``pour``: the plan's pour
-    window (s), whose sync block is commented as the nominal pour."""
+                  header: list[str] | None = None, gripper_wait: str = "plan") -> tuple[Program, ExportInfo]:
+    """The MultiMove program of ``traj``. ``payloads``: per arm ("left", "right") the load its
+    gripper holds, or a schedule of loads by plan time (a vessel filled or emptied while held):
+    the one in effect at a grip is switched on with it, a later one before the arm's move under way
+    at its time or the next; ``hold_force`` (N) of every grip; ``pour``: the plan's pour window (s),
+    whose sync block is commented as the nominal pour. ``gripper_wait``: "plan" keeps the plan's
+    time after every gripper action; "rated" adds a ``WaitTime`` after each opening the plan makes
+    faster than a SmartGripper at 25 mm/s, so the arm moves on only when the fingers can be open (the
+    program then runs longer than the plan)."""
+    if gripper_wait not in ("plan", "rated"):
+        raise InputError(f"gripper_wait must be 'plan' or 'rated', got {gripper_wait!r}")
     tol = tol or Tolerance()
+    schedules = {side: _schedule_of(side, p) for side, p in payloads.items()}
     if len(traj.t) < 2:
         raise InputError("a trajectory to export needs at least two samples")
     fit = _Fitter(traj, tol)
     t = traj.t
-    still = {s: _rests(traj.q[:, arm_slice(s)], fit.tcp[s], tol) for s in SIDES}
+    still = {s: _rests(traj.q[:, arm_slice(s)], fit.tcp[s], fit.tol) for s in SIDES}
     motion = {s: _runs(~still[s]) for s in SIDES}
     grips = _grip_actions(traj, still)
     clusters = _clusters(motion)
@@ -265,10 +297,15 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
             raise InputError(f"the {g.side} gripper acts at t = {g.t:.3f} s while both arms move together "
                              f"({inside[0]:.3f}-{inside[1]:.3f} s); the export puts gripper actions between moves only")
         events[TASK_OF_SIDE[g.side]].append((int(np.searchsorted(t, g.t)), 2, "grip", g))
+    for side, sched in schedules.items():
+        for t_from, name, _ in sched[1:]:
+            k = int(np.searchsorted(t, t_from))
+            a = next((a for a, b, arms in clusters if side in arms and b >= k), None)
+            if a is not None:
+                events[TASK_OF_SIDE[side]].append((a, -1, "load", name))
 
     tool = ToolData((0.0, 0.0, SMART_GRIPPER_TCP_Z * 1e3), SMART_GRIPPER_MASS,
                     tuple(float(c) * 1e3 for c in SMART_GRIPPER_COG))  # type: ignore[arg-type]
-    load_names = {"left": "ldCup", "right": "ldPitcher"}
     n_ident = 0
     idents: list[str] = []
 
@@ -296,6 +333,7 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
         clock = 0  # sample index this task's program has reached
         n_barrier = 0
         pending_load = None
+        holding = False
         for sample, _, kind, data in evs:
             if kind != "grip" and pending_load is not None and sample >= clock:
                 body.append(GripLoad(pending_load))
@@ -309,6 +347,9 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
                 if key not in sync_names:
                     sync_names[key] = ident("wait")
                 body.append(SyncPoint("wait", sync_names[key], TASKLIST))
+            elif kind == "load":
+                if holding:
+                    pending_load = str(data)
             elif kind == "moves":
                 clock = _moves(body, traj, sl, clock, data, still[side], None)  # type: ignore[arg-type]
             elif kind == "sync":
@@ -329,11 +370,20 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
                 g: GripAction = data  # type: ignore[assignment]
                 if g.closes:
                     body.append(Gripper("g_GripIn", hold_force=hold_force))
-                    pending_load = load_names[side]
+                    sched = schedules.get(side)
+                    if sched is not None:  # the load in effect at the grip (the first one before any)
+                        pending_load = next((n for t0, n, _ in reversed(sched) if t0 <= g.t), sched[0][1])
+                    holding = True
                 else:
                     body.append(Gripper("g_MoveTo", g.opening * 1e3))
-                    if g.from_opening > 0 and any(x.side == side and x.closes and x.t < g.t for x in grips):
+                    extra = abs(g.opening - g.from_opening) / SMARTGRIPPER_SPEED - g.plan_s
+                    if gripper_wait == "rated" and extra > 1e-9:
+                        body.append(Comment(f"the SmartGripper's rated travel time: {extra:.3f} s more than the plan"))
+                        body.append(Wait(round(extra + 0.0005, 3)))
+                    if holding:
                         body.append(GripLoad("load0"))
+                        pending_load = None
+                    holding = False
         if pending_load is not None:
             body.append(GripLoad(pending_load))
         if clock < len(t) - 1:
@@ -347,8 +397,9 @@ def build_program(traj: Trajectory, payloads: dict[str, LoadData], hold_force: f
                              f"mm in {g.plan_s:.3f} s before moving on; a SmartGripper at 25 mm/s needs {need:.2f} s")
     tasks = {}
     for task in TASKS:
+        side = "left" if task == "T_ROB_L" else "right"
         tasks[task] = TaskProgram(task, TASKLIST, TASKS, list(idents), TOOL_NAME, tool,
-                                  {load_names[SIDE]: payloads[SIDE] for SIDE in SIDES if SIDE in payloads},
+                                  {n: ld for _, n, ld in schedules.get(side, [])},
                                   programs[task], header=list(header or []))
     prog = Program(tasks)
     info = ExportInfo(traj.duration, {task: len(prog.moves(task)) - 1 for task in TASKS}, sync_blocks, grips, info_fast)
