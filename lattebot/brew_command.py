@@ -67,8 +67,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict:  # type: ignore[no-untyped-def]
-    """Check, run and report one brew; returns the report.json record (with ``files``)."""
+def brew(scenario, out: Path, video: bool = True, progress: bool = True,  # type: ignore[no-untyped-def]
+         latte: bool = True, figures: bool = True) -> dict:
+    """Check, run and report one brew; returns the report.json record (with ``files``). ``latte=False``
+    skips the latte-art simulation of the executed pour, ``figures=False`` the joint and F/T plots
+    (campaigns use both to make an episode cost only planning and physics)."""
     import lattebot.sim  # noqa: F401  (MUJOCO_GL default)
     from lattebot.sim.brew import Brew
     from lattebot.task import recipe
@@ -105,7 +108,7 @@ def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict
     if bar is not None:
         bar.close()
     sim_wall = time.perf_counter() - wall0
-    files = _write_outputs(b, rep, out, writer, progress)
+    files = _write_outputs(b, rep, out, writer, progress, latte=latte, figures=figures)
     d = rep.to_dict()
     d["files"] = files
     d["software_time_s"] = round(time.perf_counter() - wall0, 2)
@@ -123,7 +126,8 @@ def _json_default(o):  # type: ignore[no-untyped-def]
     raise TypeError(type(o).__name__)
 
 
-def _write_outputs(b, rep, out: Path, writer, progress: bool) -> list[str]:  # type: ignore[no-untyped-def]
+def _write_outputs(b, rep, out: Path, writer, progress: bool,  # type: ignore[no-untyped-def]
+                   latte: bool = True, figures: bool = True) -> list[str]:
     from lattebot.motion.check import check
     from lattebot.report.brew_figures import plot_ft
     from lattebot.report.trajectory_plots import plot_arm
@@ -136,17 +140,21 @@ def _write_outputs(b, rep, out: Path, writer, progress: bool) -> list[str]:  # t
         rep.extra["first_limit_violations"] = [str(v) for v in violations[:5]]
     traj.to_csv(out / "trajectory.csv")
     files.append("trajectory.csv")
-    for side in ("left", "right"):
+    arr = b.log.arrays()
+    if len(arr["force"]):
+        # the largest force either wrist sensor read (N, as read: tool load and payload included)
+        rep.extra["peak_ft_force_n"] = round(float(np.max(np.linalg.norm(arr["force"], axis=-1))), 2)
+    for side in ("left", "right") if figures else ():
         plot_arm(traj, side, out / f"joints_{side}.png",
                  title=f"{side} arm over the whole brew: joint position, velocity, acceleration (dashed: limits)")
         files.append(f"joints_{side}.png")
-    arr = b.log.arrays()
-    t0 = arr["t"][0]
-    plot_ft(arr["t"] - t0, arr["force"], arr["torque"], [(s.name, s.start_s, s.end_s) for s in rep.steps],
-            out / "ft.png", title="flange F/T sensors over the brew (sensor frames, as read)")
-    files.append("ft.png")
+    if figures:
+        t0 = arr["t"][0]
+        plot_ft(arr["t"] - t0, arr["force"], arr["torque"], [(s.name, s.start_s, s.end_s) for s in rep.steps],
+                out / "ft.png", title="flange F/T sensors over the brew (sensor frames, as read)")
+        files.append("ft.png")
     latte_img = None
-    if b.executed_pour is not None:
+    if b.executed_pour is not None and latte:
         files += _latte(b, rep, out, progress)
         import imageio.v2 as iio
 
