@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 from lattebot.errors import InputError
@@ -79,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
     from lattebot.campaign.stats import summarise
     from lattebot.task.scenario import load_scenario
 
+    if args.ray is not None:
+        from lattebot.campaign.runner import check_ray_address
+
+        check_ray_address(args.ray)
     if args.video and not args.keep_episodes:
         raise InputError("--video needs --keep-episodes (the video is a heavy per-episode file)")
     base = load_scenario(args.scenario)
@@ -88,8 +93,16 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {str(out)!r} exists and is not a directory")
     opts = Options(latte=args.latte, video=args.video, keep=args.keep_episodes, timeout_s=args.timeout)
-    records = run_campaign(out, episodes, opts, workers=args.workers, ray_address=args.ray, resume=args.resume,
-                           progress=not args.quiet)
+    try:
+        records = run_campaign(out, episodes, opts, workers=args.workers, ray_address=args.ray, resume=args.resume,
+                               progress=not args.quiet)
+    except KeyboardInterrupt:
+        from lattebot.campaign.runner import read_records
+
+        kept = len(read_records(out / "episodes.jsonl"))
+        print(f"lattebot campaign: interrupted; {kept} of {len(episodes)} episode records kept in "
+              f"{out / 'episodes.jsonl'}; finish with the same command and --resume", file=sys.stderr)
+        return 130
     meta = {"campaign_file": campaign.source, "base_scenario": base.source, "master_seed": campaign.seed,
             "episodes_planned": campaign.episodes, "varied": list(campaign.varied),
             "backend": f"ray {args.ray}" if args.ray else f"local pool, {args.workers} workers",

@@ -86,6 +86,18 @@ def _write_json(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def _die_with_parent() -> None:
+    """Linux: be killed when the campaign that started this episode dies (a kill -9 of the campaign
+    must not leave episodes running on)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m lattebot.campaign.episode")
     ap.add_argument("dir")
@@ -93,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--video", action="store_true")
     ap.add_argument("--keep", action="store_true", help="keep the brew's heavy files (trajectory, plots, video)")
     args = ap.parse_args(argv)
+    _die_with_parent()
     d = Path(args.dir)
     t0 = time.perf_counter()
     from lattebot.brew_command import brew

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
@@ -100,6 +101,12 @@ def _ray_episode(index: int, scenario_toml: str, opts: Options) -> tuple[dict, d
         shutil.rmtree(d, ignore_errors=True)
 
 
+def check_ray_address(address: str) -> None:
+    """``auto`` or HOST:PORT (or ray://HOST:PORT), else an :class:`InputError`."""
+    if address != "auto" and not re.fullmatch(r"(ray://)?[A-Za-z0-9_.-]+:\d{1,5}", address):
+        raise InputError(f"--ray {address[:80]!r} is not auto or a cluster address HOST:PORT (or ray://HOST:PORT)")
+
+
 def init_ray(address: str, workers: int):  # type: ignore[no-untyped-def]
     """Connect to a Ray cluster (``auto``: the one this machine belongs to, else a local instance
     with ``workers`` CPUs); returns the ``ray`` module."""
@@ -107,6 +114,7 @@ def init_ray(address: str, workers: int):  # type: ignore[no-untyped-def]
         import ray
     except ImportError:
         raise InputError("--ray needs Ray: pip install 'lattebot[ray]'") from None
+    check_ray_address(address)
     if ray.is_initialized():
         return ray
     if address == "auto":

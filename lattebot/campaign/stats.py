@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter, defaultdict
 
 import numpy as np
@@ -23,7 +24,14 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == n else min(1.0, centre + half)
+    return lo, hi
+
+
+def reason_kind(reason: str) -> str:
+    """A failure reason with its numbers replaced by '#', so that failures of one kind group together."""
+    return re.sub(r"[-+]?\d+(?:\.\d+)?", "#", reason)
 
 
 def _rate(recs: list[dict]) -> dict:
@@ -71,7 +79,7 @@ def summarise(records: list[dict], varied: tuple[str, ...], campaign: dict) -> d
     failures: dict = defaultdict(list)
     for r in records:
         if not r["success"]:
-            failures[(r["outcome"], r.get("failure_step", ""), r.get("failure_reason", ""))].append(r["index"])
+            failures[(r["outcome"], r.get("failure_step", ""), reason_kind(r.get("failure_reason", "")))].append(r)
     by_step = Counter(r.get("failure_step", "") or r["outcome"] for r in records if not r["success"])
     wall = [r.get("wall_time_s") for r in records if r.get("wall_time_s") is not None]
     return {
@@ -84,8 +92,9 @@ def summarise(records: list[dict], varied: tuple[str, ...], campaign: dict) -> d
         "cycle_time_s": ({"median": round(float(np.median(cycle)), 2), "p90": round(float(np.percentile(cycle, 90)), 2),
                           "max": round(float(cycle.max()), 2), "n": int(cycle.size)} if cycle.size else None),
         "failures_by_step": dict(by_step.most_common()),
-        "failures": [{"outcome": o, "step": s, "reason": why, "count": len(ix), "episodes": ix[:20]}
-                     for (o, s, why), ix in sorted(failures.items(), key=lambda kv: -len(kv[1]))],
+        "failures": [{"outcome": o, "step": s, "reason": why, "count": len(rs),
+                      "first_reason": rs[0].get("failure_reason", ""), "episodes": [r["index"] for r in rs[:20]]}
+                     for (o, s, why), rs in sorted(failures.items(), key=lambda kv: -len(kv[1]))],
         "factors": {f: per_factor(records, f) for f in varied},
         "episode_wall_time_s": ({"total": round(float(np.sum(wall)), 1), "median": round(float(np.median(wall)), 2)}
                                 if wall else None),
