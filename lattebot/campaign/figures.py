@@ -23,7 +23,7 @@ SHEET_MAX = 64
 
 def table_map(records: list[dict], path: Path) -> Path:
     """Every cup position (the scenario's, table frame, m) coloured by outcome, on the table layout."""
-    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    fig, ax = plt.subplots(figsize=(8.0, 4.6))
     (x0, x1), (y0, y1) = sc.PLACEABLE_X, sc.PLACEABLE_Y
     ax.add_patch(plt.Rectangle((y0, x0), y1 - y0, x1 - x0, fill=False, ls="--", color="k", lw=0.8,
                                label="placeable area"))

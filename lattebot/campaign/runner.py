@@ -175,6 +175,10 @@ def run_campaign(out: Path, episodes: list[Episode], opts: Options, workers: int
     if stale:
         raise InputError(f"{path} holds episode {stale[0]}, which this campaign does not have; "
                          "resume with the campaign file that started it")
+    for ep in episodes:
+        if ep.index in done and done[ep.index].get("scenario") != json.loads(json.dumps(ep.values)):
+            raise InputError(f"{path} holds another scenario for episode {ep.index} than this campaign draws; "
+                             "resume with the campaign file and base scenario that started it")
     todo = [ep for ep in episodes if ep.index not in done]
     refused = [ep for ep in todo if ep.refused]
     todo = [ep for ep in todo if not ep.refused]

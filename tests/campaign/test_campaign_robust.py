@@ -16,6 +16,7 @@ from campaign_files import UNREACHABLE
 from lattebot.campaign.runner import Options, read_records, run_campaign
 from lattebot.campaign.spec import draw_episodes, parse_campaign
 from lattebot.cli import main
+from lattebot.errors import InputError
 from lattebot.task import scenario as sc
 
 HERE = Path(__file__).resolve().parent
@@ -67,13 +68,18 @@ def test_a_torn_last_line_is_run_again(tmp_path: Path) -> None:
     # process); 1 and 2 are finished already, and a torn line of 3 was left by a kill mid-write
     episodes = draw_episodes(parse_campaign("episodes = 4\n[cup]\nposition = 'grid'\n"
                                             "area = [[0.38, 0.62], [-0.20, 0.30]]\ngrid = [2, 2]"), base)
-    kept = "".join(json.dumps({"index": i, "outcome": "stopped", "success": False, "kept": True}) + "\n"
-                   for i in (1, 2))
+    kept = "".join(json.dumps({"index": i, "outcome": "stopped", "success": False, "kept": True,
+                               "scenario": episodes[i].values}) + "\n" for i in (1, 2))
     (tmp_path / "episodes.jsonl").write_text(kept + '{"index": 3, "outc')
     recs = run_campaign(tmp_path, episodes, Options(latte=False, timeout_s=300), resume=True, progress=False)
     assert [r["index"] for r in recs] == [0, 1, 2, 3] and recs[1]["kept"] and recs[2]["kept"]
     assert "pitcher" in recs[0]["failure_reason"] and "espresso machine" in recs[3]["failure_reason"]
     assert len((tmp_path / "episodes.jsonl").read_text().splitlines()) == 4
+    # resuming with another campaign (another seed: other F/T noise seeds) is refused
+    other = draw_episodes(parse_campaign("episodes = 4\nseed = 1\n[cup]\nposition = 'grid'\n"
+                                         "area = [[0.38, 0.62], [-0.20, 0.30]]\ngrid = [2, 2]"), base)
+    with pytest.raises(InputError, match="another scenario for episode 0"):
+        run_campaign(tmp_path, other, Options(latte=False), resume=True, progress=False)
 
 
 @pytest.mark.parametrize("flag", ["--workers=0", "--timeout=0.5", "--ray=not an address"])
