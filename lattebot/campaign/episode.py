@@ -115,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     out = d / "brew"
     try:
         scenario = load_scenario(d / "scenario.toml")
-        report = brew(scenario, out, video=args.video, progress=False, latte=args.latte, figures=args.keep)
+        report = brew(scenario, out, video=args.video, progress=False, latte=args.latte, figures=args.keep,
+                       rapid=args.keep)
         code = EXIT_SERVED if report["success"] else EXIT_STOPPED
         rec = record_from_report(report, code, out)
     except LattebotError as exc:
