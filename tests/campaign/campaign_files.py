@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 #: Four episodes on a 2 x 2 grid with the pitcher missing: the cup at (0.40, 0.12) m is brewed for
 #: real and stops safely when the gripper closes on no pitcher (about 18 s of robot time); the other
 #: three places are out of the left arm's reach and refused before anything moves.
@@ -25,3 +27,15 @@ position = "grid"
 area = [[0.62, 0.62], [-0.40, -0.30]]
 grid = [1, {n}]
 """
+
+
+@pytest.fixture(scope="session")
+def ray_local():  # type: ignore[no-untyped-def]
+    """One local Ray instance (2 CPUs) for the whole test run, started only when a test asks; a
+    module that needs it imports this fixture (no conftest.py here: tests import the top one by name)."""
+    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install -e '.[ray]'); the Ray backend's "
+                              "tests need it")
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()

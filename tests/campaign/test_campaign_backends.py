@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from campaign_files import GRID4
+from campaign_files import GRID4, ray_local  # noqa: F401  (fixture)
 from lattebot.campaign.episode import TIMING_KEYS
 from lattebot.campaign.runner import Options, read_records, run_campaign
 from lattebot.campaign.spec import draw_episodes, parse_campaign
