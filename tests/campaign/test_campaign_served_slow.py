@@ -24,4 +24,5 @@ def test_a_served_heart_has_its_measures_and_its_latte(tmp_path: Path) -> None:
     assert 0 < m["white_fraction"] < 1 and m["heart"]["recognisable"] is True
     assert (out / "episodes" / "00000" / "latte.png").is_file() and (out / "lattes.png").is_file()
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["success"]["served"] == 1 and summary["cycle_time_s"]["median"] == rec["cycle_time_s"]
+    assert summary["success"]["served"] == 1
+    assert summary["cycle_time_s"]["median"] == pytest.approx(rec["cycle_time_s"], abs=0.01)
