@@ -236,3 +236,35 @@ def follow_path(side: str, q_start: np.ndarray, times: np.ndarray, poses: np.nda
                       np.tile(grip, (len(t), 1)))
     _verify(traj, collisions, f"tool path of the {side} arm")
     return traj, factor
+
+
+def timed_line(side: str, q14: np.ndarray, T_goal: np.ndarray, duration: float, gripper: np.ndarray,
+               rate: float = DEFAULT_RATE) -> Trajectory:
+    """A straight TCP line of ``duration`` s from fk(q14) to ``T_goal`` (yumi_body): position along the
+    line and rotation (slerp) on a quintic in time, IK (``ik_nearest`` seeded by the previous sample,
+    any arm angle) at each setpoint; the other arm holds. ``gripper`` (2,) openings for the whole move.
+    The short, slow moves of a grasp (approach, re-centre, back off) use it: :func:`move_to_pose` is
+    the line under Cartesian limits for everything else."""
+    from scipy.interpolate import CubicSpline
+    from scipy.spatial.transform import Rotation, Slerp
+
+    arm = yumi.arm(side)
+    sl = arm_slice(side)
+    q14 = np.asarray(q14, dtype=float)
+    T0 = arm.fk(q14[sl], frame="tcp")
+    n = max(2, int(round(duration * rate)) + 1)
+    t = np.linspace(0.0, duration, n)
+    s = t / duration
+    p = 10 * s**3 - 15 * s**4 + 6 * s**5
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix([T0[:3, :3], T_goal[:3, :3]]))
+    R = slerp(p).as_matrix()
+    q = np.tile(q14, (n, 1))
+    seed = q14[sl]
+    for k in range(n):
+        T = np.eye(4)
+        T[:3, :3] = R[k]
+        T[:3, 3] = T0[:3, 3] + p[k] * (T_goal[:3, 3] - T0[:3, 3])
+        seed = arm.ik_nearest(T, seed, frame="tcp")
+        q[k, sl] = seed
+    spline = CubicSpline(t, q, axis=0, bc_type="clamped")
+    return Trajectory(t, q, spline(t, 1), spline(t, 2), np.tile(np.asarray(gripper, dtype=float), (n, 1)))

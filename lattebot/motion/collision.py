@@ -35,11 +35,10 @@ DEFAULT_CLEARANCE = 0.005
 
 
 def table_height() -> float:
-    """z of the table top in yumi_body: the URDF's world frame, below the base (m)."""
-    T = np.eye(4)
-    for j in load_description().chain_to_body():
-        T = T @ j.origin
-    return float(-T[2, 3])
+    """z of the table top in yumi_body (m): :data:`lattebot.robot.frames.TABLE_TOP_IN_BODY`."""
+    from lattebot.robot.frames import TABLE_TOP_IN_BODY
+
+    return TABLE_TOP_IN_BODY
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,13 @@ through a via point when the direct move would collide."""
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
+
+from lattebot.errors import LattebotError
 
 from lattebot.motion.check import Violation, check
 from lattebot.motion.collision import CollisionModel
@@ -66,3 +72,81 @@ def verify(trajectory: Trajectory, limits: JointLimits | None = None,
     """Every limit violation and collision of a trajectory (the planner's own acceptance test)."""
     cm = collisions or CollisionModel()
     return check(trajectory, limits, collisions=lambda q: cm.check(q, stride=COLLISION_STRIDE))
+
+
+#: Raised via points the detour tries, in order: each moving arm's TCP at the midpoint of its start
+#: and goal, ``lift`` m above the higher of the two and ``pull`` m towards the body (-x) (m, m).
+DETOUR_VIAS = ((0.10, 0.0), (0.10, 0.08), (0.18, 0.08), (0.18, 0.15), (0.10, -0.08), (0.25, 0.0))
+
+
+@dataclass(frozen=True)
+class JointPlan:
+    """A checked joint move: the trajectory, and how it avoided a clash of the direct move (None: it
+    did not need to; ``"raised"``: through a raised via point; ``"wide"``: out wide on each arm's side
+    first) with the clash it avoided."""
+
+    trajectory: Trajectory
+    detour: str | None = None
+    avoided: str = ""
+
+
+def plan_clear_joint_move(q_start: np.ndarray, q_goal: np.ndarray, limits: JointLimits, speed: float,
+                          collisions: CollisionModel, gripper: np.ndarray,
+                          clear: Callable[[np.ndarray], object | None],
+                          wide_via: Callable[[str, np.ndarray], np.ndarray | None] | None = None) -> JointPlan:
+    """The joint planner with detours: :func:`plan_joint_move` (limits, capsule clearance, its own via
+    points), then ``clear(q)`` (the world's path check: an object that says why, or None) on the
+    result. On a clash, a move through one via point: the raised points of :data:`DETOUR_VIAS`, then
+    ``wide_via(side, q_arm)`` per moving arm (a wide, high configuration, or None). Each candidate
+    passes every check. Raises :class:`PlanningError` naming the first clash."""
+    q0, q1 = np.asarray(q_start, float), np.asarray(q_goal, float)
+    gripper = np.asarray(gripper, dtype=float)
+    try:
+        traj = plan_joint_move(q0, q1, limits, speed=speed, collisions=collisions)
+    except PlanningError as exc:
+        first = str(exc)
+    else:
+        traj = dataclasses.replace(traj, gripper=np.tile(gripper, (len(traj.t), 1)))
+        clash = clear(traj.q)
+        if clash is None:
+            return JointPlan(traj)
+        first = str(clash)
+
+    def through(via: np.ndarray) -> Trajectory | None:
+        try:
+            t = move_through(np.stack([q0, via, q1]), limits, speed=speed)
+        except LattebotError:
+            return None
+        t = dataclasses.replace(t, gripper=np.tile(gripper, (len(t.t), 1)))
+        return t if not verify(t, collisions=collisions) and clear(t.q) is None else None
+
+    moving = [s for s in ("left", "right") if np.abs(q1[arm_slice(s)] - q0[arm_slice(s)]).max() >= 1e-6]
+    for lift, pull in DETOUR_VIAS:
+        via = q0.copy()
+        try:
+            for side in moving:
+                sl = arm_slice(side)
+                arm = yumi.arm(side)
+                T0, T1 = arm.fk(q0[sl], frame="tcp"), arm.fk(q1[sl], frame="tcp")
+                T = T0.copy()
+                T[:3, 3] = 0.5 * (T0[:3, 3] + T1[:3, 3])
+                T[2, 3] = max(T0[2, 3], T1[2, 3]) + lift
+                T[0, 3] -= pull
+                via[sl] = arm.ik_nearest(T, 0.5 * (q0[sl] + q1[sl]), frame="tcp")
+        except LattebotError:
+            continue
+        traj = through(via)
+        if traj is not None:
+            return JointPlan(traj, "raised", first)
+    if wide_via is not None:
+        via = q0.copy()
+        for side in moving:
+            v = wide_via(side, q0[arm_slice(side)])
+            if v is None:
+                break
+            via[arm_slice(side)] = v
+        else:
+            traj = through(via)
+            if traj is not None:
+                return JointPlan(traj, "wide", first)
+    raise PlanningError(f"{first} and no via point avoids it")

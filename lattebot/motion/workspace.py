@@ -5,8 +5,8 @@ positions, marking those where the gripper points down (tool z within a toleranc
 holding a cup upright from above). ``reach`` answers "can this arm hold a cup at (x, y, z) upright,
 and with what margin to its limits?" exactly, with the complete IK over arm angles and yaw.
 
-Frames: positions are the TCP in ``yumi_body``, metres. The table top is z = 0 (the YuMi base
-stands on it).
+Frames: positions are the TCP in ``yumi_body``, metres. The table top is z = -0.1 m in it
+(:data:`lattebot.robot.frames.TABLE_TOP_IN_BODY`: the YuMi's body stands on the table).
 """
 
 from __future__ import annotations
@@ -17,10 +17,11 @@ import numpy as np
 
 from lattebot.errors import InputError, UnreachableError
 from lattebot.robot import yumi
+from lattebot.robot.frames import TABLE_TOP_IN_BODY
 from lattebot.robot.geometry import rot
 
-#: Table top height in yumi_body (m).
-TABLE_Z = 0.0
+#: Table top height in yumi_body (m), from the one frames module.
+TABLE_Z = TABLE_TOP_IN_BODY
 #: How far from straight down the tool axis may be and still count as pointing down (rad).
 DOWN_TOLERANCE = np.deg2rad(20.0)
 

@@ -97,3 +97,39 @@ class MilkTransfer:
             cell.set_liquid("pitcher", max(self.milk_ml, 0.0), MILK_DENSITY)
             cell.set_liquid("cup", min(self.cup_ml, cup.brim_ml), COFFEE_DENSITY)
         return PourSample(x, y, h, flow, cup_tilt, in_hand[0], in_hand[1])
+
+
+class PourPlant:
+    """The milk transfer as an observer of the cell's streams (:attr:`MujocoCell.stream_observers`),
+    installed when the episode starts. A stream whose context is a :class:`PourPlan` is a pour: its
+    k-th setpoint moves sample k's milk (:class:`MilkTransfer`, started at the first setpoint).
+    :attr:`record` is what the simulator knows of the executed pour (per sample, table and pour
+    frames as :class:`PourSample`): the latte-art simulation's input, never the recipe's."""
+
+    FIELDS = ("t", "x", "y", "height", "flow", "cup_tilt", "cup_in_hand", "pitcher_in_hand")
+
+    def __init__(self, cell: Workcell, grips: tuple[np.ndarray, np.ndarray], rate: float) -> None:
+        self.cell, self.grips, self.rate = cell, grips, rate
+        self.transfer: MilkTransfer | None = None
+        self.record: dict | None = None
+
+    def __call__(self, context: object, k: int, last: bool) -> None:
+        if not isinstance(context, PourPlan):
+            return
+        if self.transfer is None or self.transfer.plan is not context:
+            self.transfer = MilkTransfer(self.cell, context, self.grips, self.rate)
+            self.record = {f: [] for f in self.FIELDS}
+        s = self.transfer.step(k, last=last)
+        for f, v in zip(self.FIELDS, (k * (1.0 / self.rate), s.x, s.y, s.height, s.flow, s.cup_tilt, s.cup_in_hand,
+                                      s.pitcher_in_hand)):
+            self.record[f].append(v)
+
+    def executed(self) -> dict | None:
+        """The executed pour as arrays, with ``poured_ml``, ``spilled_ml`` and ``cup_ml`` (the plant's
+        totals), or None if no pour ran."""
+        if self.record is None or self.transfer is None:
+            return None
+        out: dict = {k: np.asarray(v) for k, v in self.record.items()}
+        out.update(poured_ml=float(np.sum(out["flow"]) * (1.0 / self.rate)), spilled_ml=self.transfer.spilled_ml,
+                   cup_ml=self.transfer.cup_ml)
+        return out

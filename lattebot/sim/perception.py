@@ -1,108 +1,22 @@
-"""Locate the cup from the overhead RGB-D image: segmentation by colour and height, depth
-back-projection, and a circle fit to the rim (NumPy + SciPy).
-
-The overhead camera looks straight down. Each pixel is back-projected with the pinhole model of
-the MuJoCo camera (vertical field of view ``fovy``, square pixels, principal point at the image
-centre) into the table frame. Cup pixels are the bright, unsaturated (porcelain white) ones whose
-height above the table lies within the rim band; the largest connected blob is the cup rim, and an
-algebraic (Kasa) circle fit with outlier trimming gives its centre. The cup stands on the table,
-so its position is that centre at z = 0 (table frame, metres).
-
-A cup held in a gripper (:func:`locate_held_cup`) is found the same way in the frame where the cup
-should be: the rim's pixels are those near the expected rim plane, and the circle's centre is how
-far the cup sits from where the grip should hold it (the fingers hold by friction; it slides).
-"""
+"""The overhead camera of the MuJoCo workcell: one rendered RGB-D frame, and the cup located in it
+with :mod:`lattebot.task.perception` (image processing only; it knows nothing of MuJoCo)."""
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from lattebot.errors import LattebotError
 from lattebot.sim.render import Camera
-from lattebot.sim.scene import TABLE_TOP_Z, CupGeometry, Workcell
-
-_CUP = CupGeometry()
-
-
-class NotFoundError(LattebotError):
-    """The cup is not visible in the image."""
+from lattebot.sim.scene import TABLE_TOP_Z, Workcell
+from lattebot.task.cell import RGBD
+from lattebot.task.perception import (CupDetection, HeldCupDetection, NotFoundError, back_project,  # noqa: F401
+                                      fit_circle, locate_cup, locate_cup_in)
+from lattebot.task import perception as _image
 
 
-@dataclass(frozen=True)
-class CupDetection:
-    """Cup position in the table frame (m), fitted rim radius (m), rim pixels used, RMS fit residual (m)."""
-
-    position: np.ndarray
-    radius: float
-    pixels: int
-    residual: float
-
-
-def back_project(depth: np.ndarray, fovy_deg: float, cam_pos: np.ndarray, cam_mat: np.ndarray) -> np.ndarray:
-    """Depth (H, W) metres along the optical axis -> world points (H, W, 3). MuJoCo camera frame:
-    x right, y up, looking along -z; image row 0 is the top."""
-    H, W = depth.shape
-    f = 0.5 * H / np.tan(np.deg2rad(fovy_deg) / 2)
-    u = np.arange(W) + 0.5 - W / 2
-    v = np.arange(H) + 0.5 - H / 2
-    xc = u[None, :] / f * depth
-    yc = -v[:, None] / f * depth
-    pc = np.stack([xc, yc, -depth], axis=-1)
-    return pc @ cam_mat.T + cam_pos
-
-
-def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Least-squares circle (Kasa) through points (n, 2): centre, radius, RMS residual."""
-    A = np.column_stack([2 * xy, np.ones(len(xy))])
-    b = (xy**2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
-    c = sol[:2]
-    r = float(np.sqrt(sol[2] + c @ c))
-    res = np.linalg.norm(xy - c, axis=1) - r
-    return c, r, float(np.sqrt(np.mean(res**2)))
-
-
-def locate_cup(rgb: np.ndarray, depth: np.ndarray, fovy_deg: float, cam_pos: np.ndarray, cam_mat: np.ndarray,
-               rim_height: float = _CUP.height, outer_radius: float = _CUP.rim_outer_radius) -> CupDetection:
-    """Find the cup in an overhead RGB-D pair (camera pose in the world frame) -> table frame.
-    ``rim_height`` (m above the table) and ``outer_radius`` (the rim's outer radius, m) describe the cup."""
-    from scipy import ndimage
-
-    pts = back_project(depth, fovy_deg, cam_pos, cam_mat)
-    height = pts[..., 2] - TABLE_TOP_Z
-    band = np.abs(height - rim_height) < 0.004
-    mask = _porcelain(rgb) & band
-    labels, n = ndimage.label(mask)
-    if n == 0:
-        raise NotFoundError("no cup rim in the overhead image")
-    best = None
-    for k in range(1, n + 1):
-        sel = labels == k
-        if sel.sum() < 20:
-            continue
-        xy = pts[sel][:, :2]
-        c, r, res = fit_circle(xy)
-        score = abs(r - outer_radius + 0.0015)
-        if best is None or score < best[0]:
-            best = (score, xy, c, r, res)
-    if best is None or best[0] > 0.01:
-        raise NotFoundError("no cup-sized ring in the overhead image")
-    _, xy, c, r, res = best
-    c, r, res, xy = _trimmed_circle(xy)
-    return CupDetection(np.array([c[0], c[1], 0.0]), r, int(len(xy)), res)
-
-
-def _porcelain(rgb: np.ndarray) -> np.ndarray:
-    """Pixels of porcelain white: bright and unsaturated (H, W) bool."""
-    img = rgb.astype(float) / 255.0
-    return (img.min(axis=-1) > 0.55) & ((img.max(axis=-1) - img.min(axis=-1)) < 0.12)
-
-
-def _overhead_rgbd(cell: Workcell, camera: Camera | None) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
-    """Render the overhead camera of ``cell`` (``camera`` if given, else a temporary one): RGB,
-    depth (m), vertical field of view (deg), camera position and rotation (world)."""
+def overhead_rgbd(cell: Workcell, camera: Camera | None = None) -> RGBD:
+    """Render the overhead camera of ``cell`` (``camera`` if given, else a temporary one): RGB, depth
+    (m), vertical field of view (deg), camera position (table frame) and rotation."""
     import mujoco
 
     own = camera is None
@@ -113,55 +27,19 @@ def _overhead_rgbd(cell: Workcell, camera: Camera | None) -> tuple[np.ndarray, n
         if own:
             cam.close()
     cid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_CAMERA, "overhead")
-    return (rgb, depth, float(cell.model.cam_fovy[cid]), cell.data.cam_xpos[cid].copy(),
-            cell.data.cam_xmat[cid].reshape(3, 3).copy())
-
-
-def _trimmed_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray]:
-    c, r, res = fit_circle(xy)
-    for _ in range(2):  # trim outliers (handle corners, shading at the wall)
-        d = np.abs(np.linalg.norm(xy - c, axis=1) - r)
-        xy = xy[d < max(3 * res, 1e-3)]
-        c, r, res = fit_circle(xy)
-    return c, r, res, xy
-
-
-@dataclass(frozen=True)
-class HeldCupDetection:
-    """Where a held cup's rim centre is in the frame the cup should be in (m, its x and y; the cup
-    body frame of the expected pose), the fitted rim radius (m), rim pixels used, RMS residual (m)."""
-
-    offset: np.ndarray
-    radius: float
-    pixels: int
-    residual: float
+    pos = cell.data.cam_xpos[cid].copy()
+    pos[2] -= TABLE_TOP_Z
+    return RGBD(rgb, depth, float(cell.model.cam_fovy[cid]), pos, cell.data.cam_xmat[cid].reshape(3, 3).copy())
 
 
 def locate_held_cup(cell: Workcell, expected: np.ndarray, camera: Camera | None = None) -> HeldCupDetection:
-    """Find the held cup's rim in the overhead RGB-D image of ``cell`` near where the cup body should
-    be (``expected``: its pose (4, 4), table frame, z up its axis): the rim's offset in that frame.
-    Raises :class:`NotFoundError` when too little of the rim is in view."""
-    rgb, depth, fovy, cam_pos, cam_mat = _overhead_rgbd(cell, camera)
-    pts = back_project(depth, fovy, cam_pos, cam_mat).reshape(-1, 3)
-    pts[:, 2] -= TABLE_TOP_Z
-    porcelain = _porcelain(rgb).reshape(-1)
-    g = cell.config.cup_geometry
-    local = (pts - expected[:3, 3]) @ expected[:3, :3]
-    r = np.hypot(local[:, 0], local[:, 1])
-    rim = (porcelain & (np.abs(local[:, 2] - g.height) < 0.004)
-           & (r > g.inner_rim_radius - 0.01) & (r < g.rim_outer_radius + 0.01))
-    if rim.sum() < 100:
-        raise NotFoundError(f"only {int(rim.sum())} rim pixels of the held cup in the overhead image")
-    c, radius, res, xy = _trimmed_circle(local[rim, :2])
-    if abs(radius - g.rim_outer_radius + 0.0015) > 0.005:
-        raise NotFoundError(f"the held cup's rim fits a {radius * 1e3:.1f} mm circle, not the cup's")
-    return HeldCupDetection(c, radius, int(len(xy)), res)
+    """Render the overhead camera and find the held cup near ``expected`` (its pose, table frame)."""
+    return _image.locate_held_cup(overhead_rgbd(cell, camera), expected, cell.config.cup_geometry)
 
 
 def locate_cup_in_cell(cell: Workcell, camera: Camera | None = None) -> CupDetection:
     """Render the overhead camera of ``cell`` and locate the cup (table frame, m)."""
-    g = cell.config.cup_geometry
-    return locate_cup(*_overhead_rgbd(cell, camera), rim_height=g.height, outer_radius=g.rim_outer_radius)
+    return locate_cup_in(overhead_rgbd(cell, camera), cell.config.cup_geometry)
 
 
 def random_cup_placement(rng: np.random.Generator, cell: Workcell):  # type: ignore[no-untyped-def]

@@ -42,6 +42,8 @@ import numpy as np
 from lattebot.errors import InputError
 from lattebot.latte.vessels import PORCELAIN_DENSITY, STEEL_DENSITY, CupGeometry, PitcherGeometry  # noqa: F401
 from lattebot.robot import yumi
+from lattebot.robot.frames import TABLE_TOP_IN_TABLE
+from lattebot.task.cell import Wrench
 from lattebot.robot.description import (
     SMART_GRIPPER_COG,
     SMART_GRIPPER_MASS,
@@ -63,7 +65,7 @@ SIDES = ("left", "right")
 _S = {"left": "l", "right": "r"}
 
 #: Height of the table top in the world frame (m): the robot's base plate rests on it.
-TABLE_TOP_Z = 0.0  # the body mesh ends at world z = 0 (0.1 m below yumi_body); see docs/sim.md
+TABLE_TOP_Z = TABLE_TOP_IN_TABLE  # the world frame is the table frame; yumi_body is 0.1 m above (frames)
 #: Table thickness (m); its extent in the table frame (TABLE_X, TABLE_HALF_Y) is the scenario's.
 TABLE_THICKNESS = 0.04
 # Region of the table top where props may be placed (table frame, m): the scenario's, one copy.
@@ -621,15 +623,6 @@ def build_mjcf(config: SceneConfig | None = None) -> str:
 
 
 # ------------------------------------------------------------------------------------------ Workcell
-
-@dataclass(frozen=True)
-class Wrench:
-    """A force (N) and torque (N m), both in the frame named by ``frame``."""
-
-    force: np.ndarray
-    torque: np.ndarray
-    frame: str
-
 
 VESSELS = ("cup", "pitcher")
 

@@ -1,0 +1,250 @@
+"""The recipe's skills on a :class:`~lattebot.task.cell.Cell`: plan from the measured state with
+:mod:`lattebot.motion`, check against the :class:`~lattebot.task.world.World`, execute, sense.
+
+Every function takes ``(cell, world, state)`` first (or the subset it needs) and raises
+:class:`StepFailed` when it cannot do its job; the robot is then at rest. Poses named ``_table`` are
+in the table frame, others in yumi_body (m); forces in N.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from lattebot.errors import LattebotError
+from lattebot.motion import cartesian, planner
+from lattebot.motion.collision import CollisionModel
+from lattebot.motion.ik_select import ik_near as _ik_near
+from lattebot.motion.joint_move import PlanningError
+from lattebot.motion.limits import CartesianLimits, default_limits
+from lattebot.motion.trajectory import Trajectory, arm_slice
+from lattebot.robot import yumi
+from lattebot.robot.description import SMART_GRIPPER_MASS
+from lattebot.robot.frames import BODY_ABOVE_TABLE as BODY_Z
+from lattebot.robot.frames import body_to_table, table_to_body
+from lattebot.robot.geometry import transform
+from lattebot.task.cell import GRIP_COMMAND, Cell, Monitor, Wrench
+from lattebot.task.recipe import APPROACH_HEIGHT, BrewReport, Event
+from lattebot.task.scenario import Scenario
+from lattebot.task.world import DOWN, World, held_capsule
+
+#: Gravity (m/s^2), as the F/T payload arithmetic uses it (the workcell's own value).
+GRAVITY = 9.81
+#: Cartesian limits of the approach, lift and place lines (m/s, m/s^2, m/s^3; rad/s ...). The seed's
+#: CoppeliaSim values (0.13 m/s^2, 0.1 m/s^3) make a 7 cm line take 2.5 s; these are still well
+#: inside what the joints allow, which every line is checked against.
+LINE_LIMITS = CartesianLimits(0.20, 0.6, 4.0, 1.5, 4.0, 30.0)
+#: Arm angles tried first for each arm (rad): elbows out and down, clear of the body and the gripper.
+PREFERRED_PSI = {"left": math.radians(-150.0), "right": math.radians(150.0)}
+#: The joint limits the brew plans with: 98 % of the velocity, 95 % of the acceleration and 90 % of
+#: the jerk limits, so that the whole job's 250 Hz servo references (resampled, joined step to step)
+#: stay inside the full limits that the report checks.
+PLANNING_LIMITS = dataclasses.replace(default_limits(), velocity=default_limits().velocity * 0.98,
+                                      acceleration=default_limits().acceleration * 0.95,
+                                      jerk=default_limits().jerk * 0.9)
+#: The last-resort detour: each moving arm first to this TCP position on its own side, tool down
+#: (table frame, m; y mirrored for the right arm).
+WIDE_VIA = (0.33, 0.25, 0.28)
+#: Vessel each arm carries.
+VESSEL_OF = {"left": "cup", "right": "pitcher"}
+#: A held vessel's capsule reaches this far beyond its rim (m).
+HELD_CAPSULE_MARGIN = 0.005
+#: A gripper closed with a measured opening above this (m) holds something.
+HOLDS_SOMETHING = 0.001
+
+
+class StepFailed(LattebotError):
+    """A step could not be completed; the robot stopped in a safe state."""
+
+
+@dataclass
+class BrewState:
+    """What the recipe knows between steps: the scenario, the report being filled, its sensing
+    (F/T biases, where the cup is, what was weighed) and its planning models."""
+
+    scenario: Scenario
+    report: BrewReport
+    t0: float
+    progress: Callable[[str], None] | None = None
+    ft_bias: dict = field(default_factory=lambda: {"left": np.zeros(3), "right": np.zeros(3)})
+    #: The capsule model every move is planned with (held vessels attached).
+    cm: CollisionModel = field(default_factory=CollisionModel)
+    #: At the pour the arms work close together by design: no penetration of the capsules there,
+    #: and the world's meshes have the last word.
+    pour_cm: CollisionModel = field(default_factory=lambda: CollisionModel(clearance=0.0))
+    cup_xy: np.ndarray | None = None
+    shot_ml: float = 0.0
+    milk_ml: float = 0.0
+    results: dict = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------------------- clock
+def now(cell: Cell, st: BrewState) -> float:
+    return cell.time() - st.t0
+
+
+def event(cell: Cell, st: BrewState, kind: str, detail: str) -> None:
+    st.report.events.append(Event(round(now(cell, st), 3), kind, detail))
+
+
+# ----------------------------------------------------------------------------------------- sensing
+def tcp_pose(cell: Cell, side: str) -> np.ndarray:
+    """The TCP pose (4, 4) in yumi_body from the measured joints."""
+    return yumi.arm(side).fk(cell.measured_q()[arm_slice(side)], frame="tcp")
+
+
+def tcp_pose_table(cell: Cell, side: str) -> np.ndarray:
+    return body_to_table(tcp_pose(cell, side))
+
+
+def ft_world(cell: Cell, side: str) -> Wrench:
+    """One raw F/T reading rotated into yumi_body axes (torque about the flange origin)."""
+    w = cell.wrench(side)
+    R = cell.flange_pose(side)[:3, :3]
+    return Wrench(R @ w.force, R @ w.torque, "yumi_body")
+
+
+def force_world(cell: Cell, st: BrewState, side: str) -> np.ndarray:
+    """The flange force in yumi_body axes (N), the calibrated bias removed."""
+    w = cell.wrench(side)
+    return cell.flange_pose(side)[:3, :3] @ (w.force - st.ft_bias[side])
+
+
+def hold_and_read(cell: Cell, settle: float, duration: float, read: Callable[[], None]) -> None:
+    """Hold still ``settle`` s, then ``duration`` s calling ``read()`` after every period (one hold)."""
+    n_settle, n = int(round(settle * cell.rate)), int(round(duration * cell.rate))
+    count = [0]
+
+    def each() -> None:
+        count[0] += 1
+        if count[0] > n_settle:
+            read()
+
+    cell.hold((n_settle + n) / cell.rate, each=each)
+
+
+def payload(cell: Cell, st: BrewState, side: str, duration: float = 0.3, settle: float = 0.15) -> float:
+    """The held payload (kg): the bias-compensated vertical F/T force at rest as a mass, the tool
+    load (the smart gripper's tooldata mass) removed."""
+    f: list = []
+    hold_and_read(cell, settle, duration, lambda: f.append(force_world(cell, st, side)[2]))
+    return float(-np.mean(f) / GRAVITY - SMART_GRIPPER_MASS)
+
+
+# ----------------------------------------------------------------------------------------- planning
+def held_sides(cell: Cell) -> frozenset[str]:
+    """The sides whose gripper is commanded closed."""
+    return frozenset(s for s, c in zip(("left", "right"), cell.gripper_command()) if c <= GRIP_COMMAND)
+
+
+def path_clear(cell: Cell, world: World, q: np.ndarray, stride: int = 5, props: dict | None = None):  # type: ignore[no-untyped-def]
+    """The world's first clash along q (N, 14) with the grippers as they are now, or None."""
+    return world.path_clear(q, cell.gripper_opening(), held_sides(cell), stride, props)
+
+
+def hold_capsule(world: World, st: BrewState, side: str) -> None:
+    """Attach the vessel this arm holds to the capsule model (HELD_CAPSULE_MARGIN beyond its rim)."""
+    vessel = VESSEL_OF[side]
+    g = world.cup_geometry if vessel == "cup" else world.pitcher_geometry
+    st.cm.hold(side, held_capsule(world.grips.of(vessel), g.outer_radius + HELD_CAPSULE_MARGIN, g.height))
+
+
+def execute(cell: Cell, st: BrewState, traj: Trajectory, what: str, monitor: Monitor | None = None) -> None:
+    r = cell.execute(traj, monitor)
+    st.report.max_tracking_error_rad = max(st.report.max_tracking_error_rad, r.tracking_max)
+    if not r.completed:
+        raise StepFailed(f"{what} stopped: {r.reason}")
+
+
+def static_clear(cell: Cell, world: World, st: BrewState, side: str, q_arm: np.ndarray) -> bool:
+    q = cell.measured_q()
+    q[arm_slice(side)] = q_arm
+    return path_clear(cell, world, q[None, :], 1) is None and not st.cm.check(q[None, :])
+
+
+def ik_near(cell: Cell, world: World, st: BrewState, side: str, T_table: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """An IK solution for a TCP pose (table frame) nearest ``q_ref`` (7,), clear of the world and the
+    capsules (:func:`lattebot.motion.ik_select.ik_near`). Raises StepFailed."""
+    q = _ik_near(side, table_to_body(T_table), q_ref, PREFERRED_PSI[side],
+                 lambda qa: static_clear(cell, world, st, side, qa))
+    if q is None:
+        raise StepFailed(f"the {side} arm cannot reach {np.round(T_table[:3, 3], 3).tolist()} m (table frame) "
+                         "with this tool orientation")
+    return q
+
+
+def joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what: str,
+               monitor: Monitor | None = None) -> None:
+    """A checked joint move from the measured joints (detouring around clashes), executed."""
+
+    def wide(side: str, q_arm: np.ndarray) -> np.ndarray | None:
+        x, y, z = WIDE_VIA
+        try:
+            return ik_near(cell, world, st, side, transform(DOWN, np.array([x, y if side == "left" else -y, z])), q_arm)
+        except StepFailed:
+            return None
+
+    try:
+        plan = planner.plan_clear_joint_move(cell.measured_q(), q_goal, PLANNING_LIMITS, st.scenario.speed, st.cm,
+                                             cell.gripper_command(), lambda q: path_clear(cell, world, q), wide)
+    except PlanningError as exc:
+        raise StepFailed(f"cannot plan {what}: {exc}") from None
+    if plan.detour == "raised":
+        event(cell, st, "detour", f"{what}: {plan.avoided}; went through a raised via point")
+    elif plan.detour == "wide":
+        event(cell, st, "detour", f"{what}: {plan.avoided}; went out wide on each arm's side first")
+    execute(cell, st, plan.trajectory, what, monitor)
+
+
+def line(cell: Cell, world: World, st: BrewState, side: str, T_goal_table: np.ndarray, what: str,
+         monitor: Monitor | None = None) -> None:
+    """A straight TCP line under LINE_LIMITS to a table-frame pose, checked and executed."""
+    q0 = cell.measured_q()
+    other = "right" if side == "left" else "left"
+    try:
+        traj = cartesian.move_to_pose(side, q0[arm_slice(side)], table_to_body(T_goal_table),
+                                      q_other=q0[arm_slice(other)], limits=LINE_LIMITS,
+                                      joint_limits=PLANNING_LIMITS, speed=st.scenario.speed, psi_goal=None,
+                                      gripper=cell.gripper_command(), collisions=st.cm)
+    except PlanningError as exc:
+        raise StepFailed(f"cannot plan {what}: {exc}") from None
+    clash = path_clear(cell, world, traj.q)
+    if clash is not None:
+        raise StepFailed(f"cannot plan {what}: {clash}")
+    execute(cell, st, traj, what, monitor)
+
+
+def move_above(cell: Cell, world: World, st: BrewState, side: str, T_grasp_table: np.ndarray, what: str,
+               height: float = APPROACH_HEIGHT) -> None:
+    T = T_grasp_table.copy()
+    T[2, 3] += height
+    q = cell.measured_q()
+    q[arm_slice(side)] = ik_near(cell, world, st, side, T, q[arm_slice(side)])
+    joint_move(cell, world, st, q, what)
+
+
+def shifted(T: np.ndarray, dp: np.ndarray) -> np.ndarray:
+    T = T.copy()
+    T[:3, 3] += dp
+    return T
+
+
+def retreat(cell: Cell, world: World, st: BrewState, side: str, height: float = APPROACH_HEIGHT) -> None:
+    T = tcp_pose(cell, side)
+    T[2, 3] += BODY_Z + height
+    line(cell, world, st, side, T, f"retreating the {side} gripper")
+
+
+def held_vessel_pose(cell: Cell, world: World, side: str) -> np.ndarray:
+    """Where the vessel a gripper holds is, from its TCP and the grip (4, 4, table frame): what the
+    robot can know of it without looking."""
+    return tcp_pose_table(cell, side) @ np.linalg.inv(world.grips.of(VESSEL_OF[side]))
+
+
+def holds_something(cell: Cell, side: str) -> bool:
+    i = 0 if side == "left" else 1
+    return side in held_sides(cell) and cell.gripper_opening()[i] > HOLDS_SOMETHING
