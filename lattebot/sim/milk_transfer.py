@@ -13,32 +13,14 @@ angles in degrees, volumes in ml, flows in ml/s.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import numpy as np
 
-from lattebot.latte.pitcher import stream_impact
+from lattebot.latte.transfer import PourSample, transfer_step  # noqa: F401
 from lattebot.sim.scene import COFFEE_DENSITY, MILK_DENSITY, Workcell
 from lattebot.task.pour_plan import PourPlan, lip_local, rot_z
 
 #: The vessels' masses are updated every this many samples (a mass update recomputes the model).
 MASS_UPDATE_EVERY = 5
-
-
-@dataclass(frozen=True)
-class PourSample:
-    """One sample of the executed pour: the lip in the cup's pour frame (``x``, ``y``) and its
-    ``height`` above the milk surface (m); the ``flow`` leaving the pitcher (ml/s); the cup's tilt
-    and how far each vessel has turned in its gripper (deg)."""
-
-    x: float
-    y: float
-    height: float
-    flow: float
-    cup_tilt: float
-    cup_in_hand: float
-    pitcher_in_hand: float
 
 
 class MilkTransfer:
@@ -65,38 +47,21 @@ class MilkTransfer:
 
     def step(self, k: int, last: bool = False) -> PourSample:
         """Move sample ``k``'s milk (``last``: the pour's final sample, when the masses are updated)."""
-        cell, d, pitcher, cup = self.cell, self.cell.data, self.plan.pitcher, self.plan.cup
-        Rp = d.xmat[self._bid["pitcher"]].reshape(3, 3)
-        tilt_true = math.degrees(math.acos(float(np.clip(Rp[2, 2], -1, 1))))
-        flow = pitcher.flow(tilt_true, self.milk_ml) if self.milk_ml > 0 else 0.0
-        vol = min(flow * self.dt, self.milk_ml)
-        lip_w = d.xpos[self._bid["pitcher"]] + Rp @ self._lip
-        Rc = d.xmat[self._bid["cup"]].reshape(3, 3)
-        origin = d.xpos[self._bid["cup"]] + Rc @ np.array([0.0, 0.0, self._level0])
-        level = float(cup.level_at(self.cup_ml))
-        surface_z = origin[2] + level - self._level0
-        local = self._frame.T @ (lip_w - origin)
-        x, y, h = float(local[0]), float(local[1]), float(lip_w[2] - surface_z)
-        cup_tilt = math.degrees(math.acos(float(np.clip(Rc[2, 2], -1, 1))))
-        # How far each vessel has turned in its gripper (deg): the grips are friction grips.
-        in_hand = []
-        for site, grip, R_v in ((self._tcp[0], self.grips[0], Rc), (self._tcp[1], self.grips[1], Rp)):
-            R_tcp = d.site_xmat[site].reshape(3, 3)
-            R_rel = (R_tcp @ grip[:3, :3].T).T @ R_v
-            in_hand.append(math.degrees(math.acos(float(np.clip((np.trace(R_rel) - 1) / 2, -1, 1)))))
-        if vol > 0:
-            imp = stream_impact(np.array([x]), np.array([y]), np.array([max(h, 0.0)]), np.array([flow]),
-                                np.zeros(1), np.zeros(1), np.array([pitcher.exit_speed(flow)]))
-            r = float(cup.radius_at(level))
-            if imp.x[0] ** 2 + (imp.y[0] * math.cos(math.radians(cup_tilt))) ** 2 <= r * r:
-                self.cup_ml += vol
-            else:
-                self.spilled_ml += vol
-            self.milk_ml -= vol
+        d = self.cell.data
+        R_tcp = [d.site_xmat[s].reshape(3, 3) for s in self._tcp]
+        sample, vol, into_cup = transfer_step(
+            self.plan.pitcher, self.plan.cup, d.xmat[self._bid["pitcher"]].reshape(3, 3), d.xpos[self._bid["pitcher"]],
+            d.xmat[self._bid["cup"]].reshape(3, 3), d.xpos[self._bid["cup"]], R_tcp, self.grips, self.milk_ml,
+            self.cup_ml, self._lip, self._level0, self._frame, self.dt)
+        if into_cup:
+            self.cup_ml += vol
+        else:
+            self.spilled_ml += vol
+        self.milk_ml -= vol
         if k % MASS_UPDATE_EVERY == 0 or last:
-            cell.set_liquid("pitcher", max(self.milk_ml, 0.0), MILK_DENSITY)
-            cell.set_liquid("cup", min(self.cup_ml, cup.brim_ml), COFFEE_DENSITY)
-        return PourSample(x, y, h, flow, cup_tilt, in_hand[0], in_hand[1])
+            self.cell.set_liquid("pitcher", max(self.milk_ml, 0.0), MILK_DENSITY)
+            self.cell.set_liquid("cup", min(self.cup_ml, self.plan.cup.brim_ml), COFFEE_DENSITY)
+        return sample
 
 
 class PourPlant:

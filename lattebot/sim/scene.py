@@ -51,8 +51,12 @@ from lattebot.robot.description import (
     Model,
     load_description,
 )
-from lattebot.task.scenario import (
+from lattebot.task.scenario import (  # noqa: F401  (the camera's placement is re-exported)
+    ESPRESSO_SPOUT_IN_MACHINE,
     MACHINE_DEFAULT,
+    OVERHEAD_CAMERA_HEIGHT,
+    OVERHEAD_CAMERA_X,
+    OVERHEAD_FOVY_DEG,
     PLACEABLE_X,
     PLACEABLE_Y,
     SERVING_DEFAULT,
@@ -505,7 +509,7 @@ class _Builder:
              size="0.006 0.008", rgba=metal)
         _sub(body, "geom", name="machine_drip_tray", type="box", class_="env", pos=[-0.10, 0, 0.006],
              size="0.06 0.09 0.006", rgba=dark)
-        _sub(body, "site", name="espresso_spout", pos=[-0.10, 0, 0.164], size="0.004", group="4")
+        _sub(body, "site", name="espresso_spout", pos=list(ESPRESSO_SPOUT_IN_MACHINE), size="0.004", group="4")
 
     def serving_spot(self, world: ET.Element) -> None:
         """The serving coaster at ``SceneConfig.serving``."""
@@ -569,10 +573,6 @@ def READY_NAMES(model: Model) -> tuple[str, ...]:  # noqa: N802 - a constant com
 
 #: Finger position gain (N/m); with the 20 N clamp the force saturates 10 mm from the target.
 GRIPPER_KP = 2000.0
-#: Overhead camera: x above the table frame (m), height above the table top (m), vertical fov (deg).
-OVERHEAD_CAMERA_X = 0.45
-OVERHEAD_CAMERA_HEIGHT = 0.85
-OVERHEAD_FOVY_DEG = 45.0
 
 
 def _compile(xml: str):  # type: ignore[no-untyped-def]

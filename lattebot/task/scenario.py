@@ -28,6 +28,13 @@ TABLE_HALF_Y = 0.60
 #: boxes (x from, x to, y from, y to): the housing (0.18 x 0.22 m) with a 1 cm margin, then the drip
 #: tray, which reaches 0.16 m in front of the origin (the group head above it is no wider).
 MACHINE_FOOTPRINT = ((-0.06, 0.14, -0.12, 0.12), (-0.16, -0.04, -0.09, 0.09))
+#: The espresso machine's spout (where a shot leaves it), in the machine's frame (m).
+ESPRESSO_SPOUT_IN_MACHINE = (-0.10, 0.0, 0.164)
+#: Overhead camera: x above the table frame (m), height above the table top (m), vertical fov (deg);
+#: it looks straight down, image right = table -y, image up = table +x.
+OVERHEAD_CAMERA_X = 0.45
+OVERHEAD_CAMERA_HEIGHT = 0.85
+OVERHEAD_FOVY_DEG = 45.0
 #: Default placements (table frame): the espresso machine (front towards the robot) and the serving coaster.
 MACHINE_DEFAULT = (0.62, 0.30, 0.0)
 SERVING_DEFAULT = (0.50, -0.02)
