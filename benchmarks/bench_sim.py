@@ -22,6 +22,15 @@ from _bench_util import machine_info  # noqa: E402
 
 from lattebot.robot import yumi  # noqa: E402
 from lattebot.sim import grasp, perception, render, run, scene  # noqa: E402
+from lattebot.sim.cell import MujocoCell
+from lattebot.task import grasping, skills
+
+
+def _joint_move(q0, q1, speed):
+    """A Ruckig joint move at ``speed`` of the limits, grippers at 20 mm."""
+    from lattebot.motion.joint_move import move_to_config
+
+    return move_to_config(q0, q1, speed=speed, gripper=np.array([0.02, 0.02]))
 
 
 def far_moves(n: int, seed: int = 0) -> list[np.ndarray]:
@@ -39,7 +48,7 @@ def bench_realtime(cell: scene.Workcell) -> dict:
     q = scene.ready_qpos14()
     trajs = []
     for q1 in far_moves(4):
-        trajs.append(grasp.joint_move(q, q1, 1.0))
+        trajs.append(_joint_move(q, q1, 1.0))
         q = q1
     sim_t = wall = 0.0
     rms, contact = [], []
@@ -66,7 +75,7 @@ def bench_tracking(cell: scene.Workcell) -> dict:
     q1 = scene.ready_qpos14()
     q1[7:] = np.deg2rad([40, -60, -100, 10, 60, 20, 90])
     q1[:7] = np.deg2rad([-40, -60, 100, 10, -60, 20, -90])
-    r = run.execute(cell, grasp.joint_move(scene.ready_qpos14(), q1, 1.0))
+    r = run.execute(cell, _joint_move(scene.ready_qpos14(), q1, 1.0))
     return {"full_speed_quintic_tracking_rms_mrad": 1e3 * r.tracking_rms,
             "full_speed_quintic_tracking_max_mrad": 1e3 * r.tracking_max, "stable": r.stable}
 
@@ -85,11 +94,11 @@ def bench_ft() -> dict:
     q = cell.arm_q()
     q1 = q.copy()
     q1[7:] = yumi.arm("right").ik_nearest(T(h + [0, 0, 0.08]), q[7:], frame="tcp")
-    run.execute(cell, grasp.joint_move(q, q1, 0.5), start="measured")
-    grasp.move_tcp(cell, "right", T(h), 1.0, [0.02, 0.02])
+    run.execute(cell, _joint_move(q, q1, 0.5), start="measured")
+    grasping.move_tcp(MujocoCell(cell), "right", T(h), 1.0, [0.02, 0.02])
     grasp.close_gripper(cell, "right")
-    grasp.move_tcp(cell, "right", T(h + [0, 0, 0.06]), 1.0, [0.02, 0.0])
-    m = grasp.measured_payload(cell, "right", duration=0.2)
+    grasping.move_tcp(MujocoCell(cell), "right", T(h + [0, 0, 0.06]), 1.0, [0.02, 0.0])
+    m = skills.payload_kg(MujocoCell(cell), "right", duration=0.2)
     return {"held_pitcher_true_g": 1e3 * cell.vessel_mass("pitcher"), "held_pitcher_measured_g": 1e3 * m,
             "held_pitcher_error_percent": 100 * (m - cell.vessel_mass("pitcher")) / cell.vessel_mass("pitcher"),
             "ft_force_noise_N": cell.config.ft.force_noise}

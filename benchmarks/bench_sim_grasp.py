@@ -25,11 +25,20 @@ from _bench_util import machine_info  # noqa: E402
 
 from lattebot.robot import yumi  # noqa: E402
 from lattebot.sim import grasp, run, scene  # noqa: E402
+from lattebot.sim.cell import MujocoCell
+from lattebot.task import grasping, skills
 
 DOWN = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])
 EXPECTED = scene.SceneConfig().cup
 GRASP = np.array([EXPECTED.x + scene.CupGeometry().handle_offset, EXPECTED.y,
                   scene.CupGeometry().handle_height + 0.015])
+
+
+def _joint_move(q0, q1, speed):
+    """A Ruckig joint move at ``speed`` of the limits, grippers at 20 mm."""
+    from lattebot.motion.joint_move import move_to_config
+
+    return move_to_config(q0, q1, speed=speed, gripper=np.array([0.02, 0.02]))
 
 
 def _T(p: np.ndarray) -> np.ndarray:
@@ -47,14 +56,14 @@ def trial(dx: float, dy: float, noise: float = 0.05, seed: int = 0) -> dict:
     sols = yumi.arm("left").ik(_T(GRASP + [0, 0, 0.08]), np.deg2rad(-150), frame="tcp")
     q1 = q.copy()
     q1[:7] = sols[np.argmin(np.abs(sols - q[:7]).max(axis=1))]
-    assert run.execute(cell, grasp.joint_move(q, q1, 0.5), start="measured").completed
+    assert run.execute(cell, _joint_move(q, q1, 0.5), start="measured").completed
     grasp.open_gripper(cell, "left", 0.025)
     t0 = time.perf_counter()
-    ap = grasp.guarded_approach(cell, "left", _T(GRASP))
-    axis = grasp.closing_axis(cell, "left")
+    ap = grasping.guarded_approach(MujocoCell(cell), "left", _T(GRASP))
+    axis = grasping.closing_axis(MujocoCell(cell), "left")
 
     def handle_offset() -> float:
-        tcp = grasp.tcp_pose(cell, "left")[:3, 3] + [0, 0, 0.1 - scene.TABLE_TOP_Z]
+        tcp = skills.tcp_pose(MujocoCell(cell), "left")[:3, 3] + [0, 0, 0.1 - scene.TABLE_TOP_Z]
         return float((cell.site_position("cup_handle") - tcp) @ axis)
 
     out = {"dx_mm": 1e3 * dx, "dy_mm": 1e3 * dy, "noise_N": noise, "attempts": len(ap.attempts),
@@ -64,13 +73,13 @@ def trial(dx: float, dy: float, noise: float = 0.05, seed: int = 0) -> dict:
         return {**out, "reached": False}
     truth = handle_offset()
     cup0 = cell.body_position("cup").copy()
-    res = grasp.centred_grasp(cell, "left", scene.CupGeometry().handle_width)
+    res = grasping.centred_grasp(MujocoCell(cell), "left", scene.CupGeometry().handle_width)
     dragged = float(np.linalg.norm(cell.body_position("cup")[:2] - cup0[:2]))
     centred = handle_offset()
-    T = grasp.tcp_pose(cell, "left")
+    T = skills.tcp_pose(MujocoCell(cell), "left")
     T[2, 3] += 0.06
-    lift = grasp.move_tcp(cell, "left", T, 1.0, [0.0, 0.02])
-    check = grasp.verify_grasp(cell, "left", cell.vessel_mass("cup"))
+    lift = grasping.move_tcp(MujocoCell(cell), "left", T, 1.0, [0.0, 0.02])
+    check = grasping.verify_grasp(MujocoCell(cell), "left", cell.vessel_mass("cup"))
     return {**out, "reached": True, "offset_before_probe_mm": 1e3 * truth,
             "detected_off_centre": res.off_centre, "first_estimate_mm": 1e3 * res.offsets[0] if res.offsets else None,
             "estimate_error_mm": 1e3 * abs(res.offsets[0] - truth) if res.offsets else None,

@@ -125,6 +125,8 @@ class KinematicCell:
         self.faults = faults
         self.rate = float(rate)
         self.ft_force_noise, self.ft_torque_noise = ft_force_noise, ft_torque_noise
+        #: A constant force bias of each sensor (sensor frame, N): a miscalibrated sensor.
+        self.ft_bias = {"left": np.zeros(3), "right": np.zeros(3)}
         self.max_grip_force = 20.0
         self.espresso = KinematicEspresso(self, espresso_flow_ml_s)
         self._rng = np.random.default_rng(seed)
@@ -183,7 +185,7 @@ class KinematicCell:
         forces.append((tcp[:3, 3], self._probe_force if i == self._probe_side else np.zeros(3)))
         f = sum(F for _, F in forces)
         tau = sum(np.cross(r - p_f, F) for r, F in forces)
-        f = R.T @ f + self._rng.normal(0.0, self.ft_force_noise, 3)
+        f = R.T @ f + self.ft_bias[side] + self._rng.normal(0.0, self.ft_force_noise, 3)
         tau = R.T @ tau + self._rng.normal(0.0, self.ft_torque_noise, 3)
         return Wrench(f, tau, f"flange_{side[0]}")
 

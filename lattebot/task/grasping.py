@@ -28,7 +28,8 @@ from lattebot.motion.trajectory import arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import load_description
 from lattebot.task.cell import FINGER_SPEED, MAX_OPENING, Cell, MotionResult, arm_index
-from lattebot.task.skills import PLANNING_LIMITS, StepFailed, ft_world, tcp_pose
+from lattebot.robot.description import PAYLOAD_LIMIT, SMART_GRIPPER_COG, SMART_GRIPPER_MASS
+from lattebot.task.skills import GRAVITY, PLANNING_LIMITS, StepFailed, ft_world, hold_and_read, payload_kg, tcp_pose
 
 #: A probing close's finger speed (m/s), and its timeout (s).
 PROBE_SPEED = 0.01
@@ -107,18 +108,31 @@ class ForceGuard:
 
 
 class SlipMonitor:
-    """A motion monitor: flags slip when the held gripper's opening shrinks by more than
-    ``closing`` (m) from where the grasp closed (``slip_time``: when)."""
+    """A motion monitor for a held object: flags slip (``slip_time``: when) when the gripper's
+    opening shrinks by more than ``closing`` (m) from where the grasp closed (the object slid out
+    from between the fingers), or, given the held ``payload_kg``, when the wrist feels less than
+    ``1 - lost_fraction`` of it (mean of three readings; a weak grip whose fingers barely move)."""
 
-    def __init__(self, side: str, grasp_opening: float, closing: float = 0.0015) -> None:
+    def __init__(self, side: str, grasp_opening: float, closing: float = 0.0015, payload_kg: float | None = None,
+                 lost_fraction: float = 0.5) -> None:
         self.i = arm_index(side)
+        self.side = side
         self.grasp_opening = grasp_opening
         self.closing = closing
+        self.payload_kg, self.lost_fraction = payload_kg, lost_fraction
+        self._loads: list[float] = []
         self.slip_time: float | None = None
 
     def __call__(self, cell: Cell, t: float) -> None:
-        if self.slip_time is None and cell.gripper_opening()[self.i] < self.grasp_opening - self.closing:
+        if self.slip_time is not None:
+            return
+        if cell.gripper_opening()[self.i] < self.grasp_opening - self.closing:
             self.slip_time = t
+        elif self.payload_kg is not None:
+            load = -ft_world(cell, self.side).force[2] / GRAVITY - SMART_GRIPPER_MASS
+            self._loads = [*self._loads[-2:], load]
+            if len(self._loads) == 3 and np.mean(self._loads) < (1.0 - self.lost_fraction) * self.payload_kg:
+                self.slip_time = t
 
     @property
     def slipped(self) -> bool:
@@ -360,3 +374,56 @@ def guarded_descent(cell: Cell, side: str, T_goal: np.ndarray, guard: ForceGuard
         if path.done:
             break
     return path.is_touched
+
+
+@dataclass(frozen=True)
+class GraspCheck:
+    """Grasp verification: measured and expected payload (kg), relative error, and the verdict."""
+
+    measured: float
+    expected: float
+    relative_error: float
+    ok: bool
+    reason: str
+
+
+def verify_grasp(cell: Cell, side: str, expected_mass: float, tolerance: float = 0.05,
+                 bias: np.ndarray | None = None) -> GraspCheck:
+    """Compare the F/T payload (:func:`lattebot.task.skills.payload_kg`) with ``expected_mass`` (kg).
+    A lift that failed reads about zero."""
+    if not 0 < expected_mass <= PAYLOAD_LIMIT:
+        raise InputError(f"expected payload must be in (0, {PAYLOAD_LIMIT}] kg (YuMi's limit), got {expected_mass}")
+    m = payload_kg(cell, side, bias)
+    err = (m - expected_mass) / expected_mass
+    if m < 0.2 * expected_mass:
+        return GraspCheck(m, expected_mass, err, False, "lift failed: the sensor feels no payload")
+    if abs(err) > tolerance:
+        return GraspCheck(m, expected_mass, err, False, f"payload {m * 1e3:.0f} g, expected {expected_mass * 1e3:.0f} g")
+    return GraspCheck(m, expected_mass, err, True, "ok")
+
+
+def payload_com(cell: Cell, side: str, duration: float = 0.2, settle: float = 0.2) -> tuple[float, np.ndarray]:
+    """The held payload's mass (kg) and the horizontal position of its centre of mass relative to the
+    TCP (3,) m in yumi_body axes (z = 0), from the F/T sensor at rest: the torque of the payload's
+    weight about the flange, the tool load (tooldata mass and centre of gravity) removed. An
+    off-centre grip shows as a centre of mass off the gripper's axes."""
+    F: list[np.ndarray] = []
+    tau: list[np.ndarray] = []
+
+    def read() -> None:
+        w = ft_world(cell, side)
+        F.append(w.force)
+        tau.append(w.torque)
+
+    hold_and_read(cell, settle, duration, read)
+    f, t = np.mean(F, axis=0), np.mean(tau, axis=0)
+    R = cell.flange_pose(side)[:3, :3]
+    w_tool = np.array([0.0, 0.0, -SMART_GRIPPER_MASS * GRAVITY])
+    cog = R @ np.asarray(SMART_GRIPPER_COG, dtype=float)
+    f_p, t_p = f - w_tool, t - np.cross(cog, w_tool)
+    weight = -f_p[2]
+    if weight < 0.02 * GRAVITY:
+        raise LattebotError(f"the {side} gripper holds no payload (F/T feels {weight / GRAVITY * 1e3:.0f} g)")
+    r = np.array([t_p[1] / weight, -t_p[0] / weight, 0.0])  # weight along -z: r x F = tau
+    tcp = tcp_pose(cell, side)[:3, 3]
+    return float(weight / GRAVITY), r - np.array([*(tcp - _flange_position(cell, side))[:2], 0.0])

@@ -127,12 +127,25 @@ def hold_and_read(cell: Cell, settle: float, duration: float, read: Callable[[],
     cell.hold((n_settle + n) / cell.rate, each=each)
 
 
-def payload(cell: Cell, st: BrewState, side: str, duration: float = 0.3, settle: float = 0.15) -> float:
-    """The held payload (kg): the bias-compensated vertical F/T force at rest as a mass, the tool
-    load (the smart gripper's tooldata mass) removed."""
+def payload_kg(cell: Cell, side: str, bias: np.ndarray | None = None, duration: float = 0.3,
+               settle: float = 0.15) -> float:
+    """The held payload (kg): still ``settle`` s, then the vertical F/T force over ``duration`` s as a
+    mass, the sensor's ``bias`` (sensor frame, N) and the tool load (the smart gripper's tooldata
+    mass) removed. The one payload reader."""
+    b = np.zeros(3) if bias is None else np.asarray(bias, dtype=float)
     f: list = []
-    hold_and_read(cell, settle, duration, lambda: f.append(force_world(cell, st, side)[2]))
+
+    def read() -> None:
+        w = cell.wrench(side)
+        f.append((cell.flange_pose(side)[:3, :3] @ (w.force - b))[2])
+
+    hold_and_read(cell, settle, duration, read)
     return float(-np.mean(f) / GRAVITY - SMART_GRIPPER_MASS)
+
+
+def payload(cell: Cell, st: BrewState, side: str, duration: float = 0.3, settle: float = 0.15) -> float:
+    """:func:`payload_kg` with the calibrated bias."""
+    return payload_kg(cell, side, st.ft_bias[side], duration, settle)
 
 
 # ----------------------------------------------------------------------------------------- planning

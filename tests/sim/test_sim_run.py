@@ -7,11 +7,20 @@ from lattebot.errors import JointLimitError
 from lattebot.motion.trajectory import Trajectory
 from lattebot.robot import yumi
 from lattebot.sim import grasp, run, scene
+from lattebot.sim.cell import MujocoCell
+from lattebot.task import grasping, skills
 
 
 @pytest.fixture(scope="module")
 def cell():
     return scene.Workcell.build(scene.SceneConfig(visual_meshes="coarse"))
+
+
+def _joint_move(q0, q1, speed):
+    """A Ruckig joint move at ``speed`` of the limits, grippers at 20 mm."""
+    from lattebot.motion.joint_move import move_to_config
+
+    return move_to_config(q0, q1, speed=speed, gripper=np.array([0.02, 0.02]))
 
 
 def _far_pose():
@@ -21,9 +30,24 @@ def _far_pose():
     return q
 
 
+def _quintic(q0, q1, speed=1.0, rate=250.0):
+    """A test reference: a quintic joint move whose fastest joint peaks at ``speed`` of its velocity
+    limit (no planner in between: it may command anything, as a test needs)."""
+    vmax = np.concatenate([yumi.arm(s).max_velocity for s in ("left", "right")]) * speed
+    dq = np.asarray(q1, dtype=float) - q0
+    n = max(2, int(np.ceil(max(float(np.max(np.abs(dq) * 1.875 / vmax)), 2.0 / rate) * rate)) + 1)
+    T = (n - 1) / rate
+    t = np.linspace(0.0, T, n)
+    s = t / T
+    p = 10 * s**3 - 15 * s**4 + 6 * s**5
+    v = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
+    a = (60 * s - 180 * s**2 + 120 * s**3) / T**2
+    return Trajectory(t, q0 + p[:, None] * dq, v[:, None] * dq, a[:, None] * dq, np.full((n, 2), 0.02))
+
+
 def test_full_speed_tracking_under_1_mrad(cell):
     cell.reset()
-    traj = grasp.joint_move(scene.ready_qpos14(), _far_pose(), speed=1.0)
+    traj = _quintic(scene.ready_qpos14(), _far_pose(), speed=1.0)
     vmax = np.concatenate([yumi.arm(s).max_velocity for s in ("left", "right")])
     assert np.max(np.abs(traj.qd) / vmax) == pytest.approx(1.0, abs=0.01)  # really at full speed
     r = run.execute(cell, traj)
@@ -111,7 +135,7 @@ def test_random_full_speed_moves_never_go_unstable(cell):
     cell.reset()
     for _ in range(3):
         q1 = rng.uniform(lo, hi)
-        r = run.execute(cell, grasp.joint_move(cell.arm_q(), q1), run.RunConfig(stop_on_contact=False, hold_after=0.05),
+        r = run.execute(cell, _quintic(cell.arm_q(), q1), run.RunConfig(stop_on_contact=False, hold_after=0.05),
                         start="measured")
         assert r.stable, r.stop_reason
         assert np.all(np.isfinite(cell.data.qpos))
@@ -122,8 +146,8 @@ def test_commands_past_limits_are_refused(cell):
     q1 = q0.copy()
     q1[1] = yumi.arm("left").upper[1] + 0.1
     with pytest.raises(JointLimitError, match="yumi_joint_2_l"):
-        run.execute(cell, grasp.joint_move(q0, q1))
-    fast = grasp.joint_move(q0, _far_pose())
+        run.execute(cell, _quintic(q0, q1))
+    fast = _quintic(q0, _far_pose())
     fast = Trajectory(fast.t * 0.5, fast.q, fast.qd * 2, fast.qdd * 4, fast.gripper)
     with pytest.raises(JointLimitError, match="rad/s"):
         run.execute(cell, fast)
@@ -139,13 +163,16 @@ def test_driving_into_the_table_stops_on_unexpected_contact(cell):
     q = cell.arm_q()
     q1 = q.copy()
     q1[7:] = arm.ik_nearest(T, q[7:], frame="tcp")
-    assert run.execute(cell, grasp.joint_move(q, q1, 0.5), start="measured").completed
+    assert run.execute(cell, _joint_move(q, q1, 0.5), start="measured").completed
     T2 = T.copy()
     T2[:2, 3] = [0.40, -0.05]
     T2[2, 3] = -0.03 - 0.1  # 3 cm into the table top
-    r = grasp.move_tcp(cell, "right", T2, 1.5, [0.02, 0.02])
+    from lattebot.motion.cartesian import timed_line
+
+    r = run.execute(cell, timed_line("right", cell.arm_q(), T2, 1.5, np.array([0.02, 0.02])),
+                    run.RunConfig(hold_after=0.05), start="measured")
     assert not r.completed and r.stable
     assert "touched table" in r.stop_reason
     assert r.contacts and r.contacts[0].other_body == "table"
     # Stopped there: the TCP did not go on into the table.
-    assert grasp.tcp_pose(cell, "right")[2, 3] > -0.1 - 0.005
+    assert skills.tcp_pose(MujocoCell(cell), "right")[2, 3] > -0.1 - 0.005

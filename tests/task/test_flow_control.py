@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from lattebot.latte.pitcher import Pitcher
 from lattebot.robot.geometry import rot
-from lattebot.sim.flow_control import FlowController, PourWeigher, turn_about
+from lattebot.task.flow_control import FlowController, PourWeigher, turn_about
 from lattebot.task.pour_plan import PLAN_RATE, plan_pour, robot_program
 
 G = 9.81

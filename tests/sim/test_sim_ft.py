@@ -5,8 +5,17 @@ import pytest
 
 from lattebot.robot import yumi
 from lattebot.sim import grasp, run, scene
+from lattebot.sim.cell import MujocoCell
+from lattebot.task import grasping, skills
 
 DOWN = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])  # tool z down, fingers closing along world y
+
+
+def _joint_move(q0, q1, speed):
+    """A Ruckig joint move at ``speed`` of the limits, grippers at 20 mm."""
+    from lattebot.motion.joint_move import move_to_config
+
+    return move_to_config(q0, q1, speed=speed, gripper=np.array([0.02, 0.02]))
 
 
 def _T(p):
@@ -21,16 +30,16 @@ def _to_handle(cell):
     q = cell.arm_q()
     q1 = q.copy()
     q1[7:] = yumi.arm("right").ik_nearest(_T(h + [0, 0, 0.08]), q[7:], frame="tcp")
-    assert run.execute(cell, grasp.joint_move(q, q1, 0.5), start="measured").completed
-    r = grasp.move_tcp(cell, "right", _T(h), 1.0, [0.02, 0.02])
-    assert r.completed, r.stop_reason
+    assert run.execute(cell, _joint_move(q, q1, 0.5), start="measured").completed
+    r = grasping.move_tcp(MujocoCell(cell), "right", _T(h), 1.0, [0.02, 0.02])
+    assert r.completed, r.reason
     return h
 
 
 def _pick(cell, force=20.0):
     h = _to_handle(cell)
     closed = grasp.close_gripper(cell, "right", force=force)
-    r = grasp.move_tcp(cell, "right", _T(h + [0, 0, 0.06]), 1.0, [0.02, 0.0])
+    r = grasping.move_tcp(MujocoCell(cell), "right", _T(h + [0, 0, 0.06]), 1.0, [0.02, 0.0])
     return closed, r
 
 
@@ -48,16 +57,21 @@ def test_held_385_g_pitcher_reads_its_weight_within_2_percent():
     cell = scene.Workcell.build(scene.SceneConfig(visual_meshes="coarse", ft=scene.FTConfig(force_noise=0.2, seed=4)))
     closed, lift = _pick(cell)
     assert closed.outcome == "force" and closed.force == pytest.approx(20.0, rel=0.05)
-    assert lift.completed, lift.stop_reason
+    assert lift.completed, lift.reason
     assert cell.body_position("pitcher")[2] > 0.05  # it really came up with the gripper
-    check = grasp.verify_grasp(cell, "right", 0.385, tolerance=0.02)
+    # A good grip does not trip the slip monitor on a further lift.
+    mon = grasping.SlipMonitor("right", closed.opening, payload_kg=0.385)
+    h = cell.site_position("pitcher_handle")
+    assert grasping.move_tcp(MujocoCell(cell), "right", _T(h + [0, 0, 0.03]), 0.6, [0.02, 0.0], monitor=mon).completed
+    assert not mon.slipped
+    check = grasping.verify_grasp(MujocoCell(cell), "right", 0.385, tolerance=0.02)
     assert check.ok, check
     assert abs(check.relative_error) < 0.02
     # Pouring out 100 ml of milk is felt: the payload drops by 103 g.
     # (0.2 N noise: the mean of 125 samples is good to about 2 g.)
-    before = grasp.measured_payload(cell, "right", duration=0.5)
+    before = skills.payload_kg(MujocoCell(cell), "right", duration=0.5)
     cell.set_liquid("pitcher", cell.liquid_ml["pitcher"] - 100.0)
-    after = grasp.measured_payload(cell, "right", duration=0.5)
+    after = skills.payload_kg(MujocoCell(cell), "right", duration=0.5)
     assert before - after == pytest.approx(0.103, abs=0.006)
 
 
@@ -70,11 +84,11 @@ def test_bias_is_seen_and_a_lift_of_nothing_fails():
     q = cell.arm_q()
     q1 = q.copy()
     q1[7:] = yumi.arm("right").ik_nearest(_T(exp + [0, 0, 0.08]), q[7:], frame="tcp")
-    assert run.execute(cell, grasp.joint_move(q, q1, 0.5), start="measured").completed
-    assert grasp.move_tcp(cell, "right", _T(exp), 1.0, [0.02, 0.02]).completed
+    assert run.execute(cell, _joint_move(q, q1, 0.5), start="measured").completed
+    assert grasping.move_tcp(MujocoCell(cell), "right", _T(exp), 1.0, [0.02, 0.02]).completed
     closed = grasp.close_gripper(cell, "right")
     assert closed.outcome == "position"  # closed on air
-    check = grasp.verify_grasp(cell, "right", 0.385)
+    check = grasping.verify_grasp(MujocoCell(cell), "right", 0.385)
     assert not check.ok and "lift failed" in check.reason
 
 
@@ -83,8 +97,11 @@ def test_weak_grip_slips_and_is_detected():
     h = _to_handle(cell)
     closed = grasp.close_gripper(cell, "right", force=1.0)
     assert closed.outcome == "force"
-    mon = grasp.SlipMonitor("right", closed.opening)
-    grasp.move_tcp(cell, "right", _T(h + [0, 0, 0.06]), 0.6, [0.02, 0.0], on_setpoint=mon)
-    check = grasp.verify_grasp(cell, "right", 0.385)
-    assert mon.slipped or not check.ok
-    assert not check.ok  # the pitcher did not come along
+    # A 1 N grip barely moves the fingers as the handle slides out (they squeeze 0.5 mm past it):
+    # the wrist feeling the 385 g go is what tells.
+    mon = grasping.SlipMonitor("right", closed.opening, payload_kg=0.385)
+    grasping.move_tcp(MujocoCell(cell), "right", _T(h + [0, 0, 0.06]), 0.6, [0.02, 0.0], monitor=mon)
+    check = grasping.verify_grasp(MujocoCell(cell), "right", 0.385)
+    # The monitor itself saw it: the fingers closed past the grasp opening as the handle slid out.
+    assert mon.slipped and mon.slip_time is not None
+    assert not check.ok  # and the pitcher did not come along

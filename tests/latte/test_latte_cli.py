@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from lattebot.errors import InputError, LattebotError
+from lattebot.errors import InputError
 from lattebot.latte import command
 
 
@@ -65,11 +65,17 @@ def test_pour_svg(tmp_path) -> None:
         (["--pattern", "heart", "--image-size", "100"], "image size"),
     ],
 )
-def test_user_errors_are_input_errors(tmp_path, argv: list[str], fragment: str) -> None:
+def test_user_errors_are_input_errors(tmp_path, argv: list[str], fragment: str, capsys) -> None:
     with pytest.raises(InputError) as exc:
         cli(["pour", *argv, "--out", str(tmp_path / "o"), "--no-video", "--quiet"])
-    assert fragment in str(exc.value)
-    assert isinstance(exc.value, LattebotError)
+    assert fragment in str(exc.value) and "\n" not in str(exc.value)  # one line, saying what was wrong
+    # Through the real entry point: exit code 2, that line on stderr, no traceback, nothing written.
+    from lattebot.cli import main
+
+    assert main(["pour", *argv, "--out", str(tmp_path / "p"), "--no-video", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "p" / "latte.json").exists()
 
 
 def test_bad_csv_and_out_is_a_file(tmp_path) -> None:

@@ -8,12 +8,21 @@ import pytest
 from lattebot.errors import InputError
 from lattebot.robot import yumi
 from lattebot.sim import grasp, run, scene
+from lattebot.sim.cell import MujocoCell
+from lattebot.task import grasping, skills
 
 DOWN = np.array([[0, 1, 0], [1, 0, 0], [0, 0, -1.0]])  # tool z down, fingers closing along world y
 EXPECTED = scene.SceneConfig().cup  # where the grasp expects the cup: (0.40, 0.12), handle on +x
 HANDLE_OUT = scene.CupGeometry().handle_offset  # handle bar centre from the cup axis
 GRASP = np.array([EXPECTED.x + HANDLE_OUT, EXPECTED.y, scene.CupGeometry().handle_height + 0.015])  # TCP, table frame
 WIDTH = scene.CupGeometry().handle_width
+
+
+def _joint_move(q0, q1, speed):
+    """A Ruckig joint move at ``speed`` of the limits, grippers at 20 mm."""
+    from lattebot.motion.joint_move import move_to_config
+
+    return move_to_config(q0, q1, speed=speed, gripper=np.array([0.02, 0.02]))
 
 
 def _T(p):
@@ -35,35 +44,35 @@ def _above_expected_handle(cell):
     sols = yumi.arm("left").ik(_T(GRASP + [0, 0, 0.08]), np.deg2rad(-150), frame="tcp")
     q1 = q.copy()
     q1[:7] = sols[np.argmin(np.abs(sols - q[:7]).max(axis=1))]
-    r = run.execute(cell, grasp.joint_move(q, q1, 0.5), start="measured")
+    r = run.execute(cell, _joint_move(q, q1, 0.5), start="measured")
     assert r.completed, r.stop_reason
     grasp.open_gripper(cell, "left", 0.025)
 
 
 def _handle_offset(cell):
     """Ground truth: the handle's centre from the TCP along the closing axis (m)."""
-    tcp = grasp.tcp_pose(cell, "left")[:3, 3] + [0, 0, 0.1 - scene.TABLE_TOP_Z]
-    return float((cell.site_position("cup_handle") - tcp) @ grasp.closing_axis(cell, "left"))
+    tcp = skills.tcp_pose(MujocoCell(cell), "left")[:3, 3] + [0, 0, 0.1 - scene.TABLE_TOP_Z]
+    return float((cell.site_position("cup_handle") - tcp) @ grasping.closing_axis(MujocoCell(cell), "left"))
 
 
 def _lift_and_weigh(cell):
-    T = grasp.tcp_pose(cell, "left")
+    T = skills.tcp_pose(MujocoCell(cell), "left")
     T[2, 3] += 0.06
-    r = grasp.move_tcp(cell, "left", T, 1.0, [0.0, 0.02])
-    assert r.completed, r.stop_reason
-    return grasp.verify_grasp(cell, "left", cell.vessel_mass("cup"))
+    r = grasping.move_tcp(MujocoCell(cell), "left", T, 1.0, [0.0, 0.02])
+    assert r.completed, r.reason
+    return grasping.verify_grasp(MujocoCell(cell), "left", cell.vessel_mass("cup"))
 
 
 @pytest.mark.parametrize("dy", [0.02, -0.02])
 def test_cup_2_cm_off_is_detected_off_centre_and_regrasped_centred(dy):
     cell = _cell(dy)
     _above_expected_handle(cell)
-    assert grasp.move_tcp(cell, "left", _T(GRASP), 1.0, [0.025, 0.02]).completed
-    axis = grasp.closing_axis(cell, "left")
+    assert grasping.move_tcp(MujocoCell(cell), "left", _T(GRASP), 1.0, [0.025, 0.02]).completed
+    axis = grasping.closing_axis(MujocoCell(cell), "left")
     truth = _handle_offset(cell)
     assert abs(truth) == pytest.approx(0.02, abs=1e-4)  # really 2 cm off before the grasp
     cup0 = cell.body_position("cup").copy()
-    res = grasp.centred_grasp(cell, "left", WIDTH)
+    res = grasping.centred_grasp(MujocoCell(cell), "left", WIDTH)
     # Detected: the first probe was an uneven touch and estimated the offset (sign and size).
     assert res.touches[0].outcome == "uneven" and res.off_centre
     assert res.offsets[0] == pytest.approx(truth, abs=0.002)
@@ -75,7 +84,7 @@ def test_cup_2_cm_off_is_detected_off_centre_and_regrasped_centred(dy):
     check = _lift_and_weigh(cell)
     assert check.ok, check
     # The F/T torque puts the payload's centre of mass on the gripper's closing-axis centre line.
-    mass, com = grasp.payload_com(cell, "left")
+    mass, com = grasping.payload_com(MujocoCell(cell), "left")
     assert mass == pytest.approx(cell.vessel_mass("cup"), rel=0.05)
     assert abs(com @ axis) < 0.005
     assert cell.body_position("cup")[2] > 0.05
@@ -85,7 +94,7 @@ def test_a_plain_close_on_the_displaced_cup_drags_it():
     """What re-centring avoids: closing straight away pushes the cup with the first finger."""
     cell = _cell(0.02)
     _above_expected_handle(cell)
-    assert grasp.move_tcp(cell, "left", _T(GRASP), 1.0, [0.025, 0.02]).completed
+    assert grasping.move_tcp(MujocoCell(cell), "left", _T(GRASP), 1.0, [0.025, 0.02]).completed
     cup0 = cell.body_position("cup").copy()
     assert grasp.close_gripper(cell, "left").outcome == "force"
     assert np.linalg.norm(cell.body_position("cup")[:2] - cup0[:2]) > 0.004  # (4.7 mm with noslip contacts)
@@ -94,7 +103,7 @@ def test_a_plain_close_on_the_displaced_cup_drags_it():
 def test_finger_landing_on_the_handle_stops_and_reaims():
     cell = _cell(0.026)  # so far off that the descending finger lands on the handle
     _above_expected_handle(cell)
-    ap = grasp.guarded_approach(cell, "left", _T(GRASP))
+    ap = grasping.guarded_approach(MujocoCell(cell), "left", _T(GRASP))
     assert ap.reached
     first, last = ap.attempts[0], ap.attempts[-1]
     assert not first.reached and "abnormal force" in first.reason
@@ -102,10 +111,10 @@ def test_finger_landing_on_the_handle_stops_and_reaims():
     assert first.peak_force < run.RunConfig().contact_limit  # stopped well before a hard collision
     assert last.reached and len(ap.attempts) == 2
     # The contact was located (wrench -> line of action) under the finger on the cup's side.
-    axis = grasp.closing_axis(cell, "left")
+    axis = grasping.closing_axis(MujocoCell(cell), "left")
     assert first.contact @ axis == pytest.approx(-0.026, abs=0.005)  # handle 26 mm towards -axis
     assert abs(cell.body_position("cup")[2]) < 1e-3  # not knocked over
-    res = grasp.centred_grasp(cell, "left", WIDTH)
+    res = grasping.centred_grasp(MujocoCell(cell), "left", WIDTH)
     assert res.centred and abs(_handle_offset(cell)) < 0.005
     assert _lift_and_weigh(cell).ok
 
@@ -114,13 +123,13 @@ def test_approach_too_low_hits_the_table_stops_and_raises():
     cell = _cell()
     _above_expected_handle(cell)
     low = GRASP - [0, 0, 0.03]  # fingertips would end 15 mm into the table
-    ap = grasp.guarded_approach(cell, "left", _T(low), raise_by=0.02)
+    ap = grasping.guarded_approach(MujocoCell(cell), "left", _T(low), raise_by=0.02)
     assert ap.reached and len(ap.attempts) == 2
     first = ap.attempts[0]
     assert not first.reached and "abnormal force" in first.reason and first.change == "raise"
     assert first.peak_force < run.RunConfig().contact_limit
     assert ap.goal[2, 3] == pytest.approx(_T(low)[2, 3] + 0.02)
-    assert grasp.tcp_pose(cell, "left")[2, 3] == pytest.approx(ap.goal[2, 3], abs=1e-3)
+    assert skills.tcp_pose(MujocoCell(cell), "left")[2, 3] == pytest.approx(ap.goal[2, 3], abs=1e-3)
 
 
 def test_too_slippery_cup_is_a_failed_lift():
@@ -133,8 +142,8 @@ def test_too_slippery_cup_is_a_failed_lift():
         m.geom_friction[g] = [0.005, 0.005, 1e-4]  # glazed and wet; its friction wins over the pads'
         m.geom_priority[g] = 1
     _above_expected_handle(cell)
-    assert grasp.move_tcp(cell, "left", _T(GRASP), 1.0, [0.025, 0.02]).completed
-    res = grasp.centred_grasp(cell, "left", WIDTH)
+    assert grasping.move_tcp(MujocoCell(cell), "left", _T(GRASP), 1.0, [0.025, 0.02]).completed
+    res = grasping.centred_grasp(MujocoCell(cell), "left", WIDTH)
     assert res.close.outcome == "force"  # the fingers did close on the handle
     check = _lift_and_weigh(cell)
     assert not check.ok and "lift failed" in check.reason
@@ -144,13 +153,13 @@ def test_too_slippery_cup_is_a_failed_lift():
 def test_closing_on_air_and_bad_input():
     cell = _cell()
     _above_expected_handle(cell)  # 8 cm above the handle: nothing between the fingers
-    res = grasp.centred_grasp(cell, "left", WIDTH)
+    res = grasping.centred_grasp(MujocoCell(cell), "left", WIDTH)
     assert res.touches[-1].outcome == "empty" and res.close is None and not res.centred
     with pytest.raises(InputError):
-        grasp.centred_grasp(cell, "left", 0.2)
+        grasping.centred_grasp(MujocoCell(cell), "left", 0.2)
     with pytest.raises(InputError):
-        grasp.probe_close(cell, "left", speed=1.0)
+        grasping.probe_close(MujocoCell(cell), "left", speed=1.0)
     with pytest.raises(InputError):
-        grasp.guarded_approach(cell, "middle", _T(GRASP))
+        grasping.guarded_approach(MujocoCell(cell), "middle", _T(GRASP))
     with pytest.raises(InputError):
-        grasp.ForceGuard("left", np.zeros(3), np.zeros(3), force_limit=-1.0)
+        grasping.ForceGuard("left", np.zeros(3), np.zeros(3), force_limit=-1.0)

@@ -5,6 +5,7 @@ import lattebot.sim  # noqa: F401  (sets MUJOCO_GL before MuJoCo loads)
 import numpy as np
 import pytest
 
+from lattebot.motion.joint_move import move_to_config
 from lattebot.sim import perception, render, scene
 
 ok, why = render.rendering_available()
@@ -59,7 +60,7 @@ def test_still_and_video_are_written(cell, tmp_path):
     q1 = scene.ready_qpos14()
     q1[7] += 0.5
     writer = render.VideoWriter(cell, tmp_path / "run.mp4", ("front",), 640, 480, fps=10)
-    r = run.execute(cell, grasp.joint_move(cell.arm_q(), q1, 0.5), on_setpoint=writer)
+    r = run.execute(cell, move_to_config(cell.arm_q(), q1, speed=0.5, gripper=np.array([0.02, 0.02])), on_setpoint=writer)
     writer.close()
     assert r.completed and writer.frames >= 3
     import imageio.v2 as iio2

@@ -7,6 +7,7 @@ import json
 import mujoco
 import numpy as np
 
+from lattebot.motion.joint_move import move_to_config
 from lattebot.sim import command, grasp, scene
 
 
@@ -20,7 +21,7 @@ def test_scene_writes_a_loadable_mjcf(tmp_path, capsys):
 def test_sim_replays_a_csv_and_reports(tmp_path, capsys):
     q1 = scene.ready_qpos14()
     q1[7:] += np.array([0.3, 0.2, -0.2, 0.1, 0.3, 0.2, 0.4])
-    csv = grasp.joint_move(scene.ready_qpos14(), q1, 0.8).to_csv(tmp_path / "t.csv")
+    csv = move_to_config(scene.ready_qpos14(), q1, speed=0.8, gripper=np.array([0.02, 0.02])).to_csv(tmp_path / "t.csv")
     rep = tmp_path / "r.json"
     assert command.main(["sim", "--trajectory", str(csv), "--meshes", "coarse", "--report", str(rep)]) == 0
     report = json.loads(rep.read_text())
