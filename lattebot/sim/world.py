@@ -85,7 +85,7 @@ class MujocoWorld:
         filling the vessel from its bottom, its mass and centre from the vessel's inner shape."""
         import mujoco
 
-        from lattebot.sim.scene import liquid_mass_properties
+        from lattebot.sim.workcell import liquid_mass_properties
 
         m = self.model
         b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, vessel)
