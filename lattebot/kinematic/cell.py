@@ -29,10 +29,11 @@ import numpy as np
 
 from lattebot.errors import InputError, JointLimitError, LattebotError
 from lattebot.latte.transfer import transfer_step
+from lattebot.latte.vessels import COFFEE_DENSITY, MILK_DENSITY
 from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import PAYLOAD_LIMIT, SMART_GRIPPER_COG, SMART_GRIPPER_MASS
-from lattebot.robot.frames import body_to_table
+from lattebot.robot.frames import GRAVITY, body_to_table
 from lattebot.robot.geometry import transform
 from lattebot.task.cell import FINGER_SPEED, GRIP_COMMAND, MAX_OPENING, RGBD, GripResult, Monitor, MotionResult, Wrench, arm_index
 from lattebot.task.pour_plan import PourPlan, lip_local, rot_z
@@ -40,7 +41,6 @@ from lattebot.task.scenario import Scenario
 
 from .world import KinematicWorld
 
-GRAVITY = 9.81
 #: Stiffness (N/m) of a vessel against the table, of a handle against a finger, of an obstacle.
 TABLE_STIFFNESS = 5000.0
 HANDLE_STIFFNESS = 500.0
@@ -164,7 +164,7 @@ class KinematicCell:
         return yumi.arm(side).fk(self.q[arm_slice(side)], frame="flange")
 
     def _mass(self, vessel: str) -> float:
-        density = 1000.0 if vessel == "cup" else 1030.0
+        density = COFFEE_DENSITY if vessel == "cup" else MILK_DENSITY
         return self.world.vessel_mass(vessel) + self.liquid[vessel] * 1e-6 * density
 
     def wrench(self, side: str) -> Wrench:
@@ -177,7 +177,7 @@ class KinematicCell:
         vessel = self.held[i]
         if vessel is not None:
             pose = self.poses[vessel]
-            com = pose[:3, :3] @ self.world.vessel_com(vessel, self.liquid[vessel], 1000.0) + pose[:3, 3]
+            com = pose[:3, :3] @ self.world.vessel_com(vessel, self.liquid[vessel], COFFEE_DENSITY if vessel == "cup" else MILK_DENSITY) + pose[:3, 3]
             forces.append((com, np.array([0.0, 0.0, -self._mass(vessel) * GRAVITY])))
             if pose[2, 3] < 0.0:  # pushed into the table
                 forces.append((pose[:3, 3], np.array([0.0, 0.0, -TABLE_STIFFNESS * pose[2, 3]])))

@@ -18,6 +18,9 @@ from lattebot.latte.pitcher import Cup, Pitcher
 #: Densities (kg/m^3).
 PORCELAIN_DENSITY = 2400.0
 STEEL_DENSITY = 7900.0
+#: The liquids' densities (kg/m^3): steamed milk, espresso.
+MILK_DENSITY = 1030.0
+COFFEE_DENSITY = 1000.0
 
 
 _LATTE_CUP = Cup()  # the latte layer's cup: the one geometry both layers use

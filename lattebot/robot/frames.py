@@ -30,6 +30,9 @@ BODY_ABOVE_TABLE: float = _body_above_table()
 TABLE_TOP_IN_BODY: float = -BODY_ABOVE_TABLE
 #: z of the table top in the table frame (m), by definition.
 TABLE_TOP_IN_TABLE: float = 0.0
+#: Gravity (m/s^2), along -z of both frames: what weighing by a wrist sensor divides by, and the
+#: simulation's gravity.
+GRAVITY: float = 9.81
 
 
 def table_to_body(T_table: np.ndarray) -> np.ndarray:

@@ -40,9 +40,10 @@ from typing import Literal
 import numpy as np
 
 from lattebot.errors import InputError
-from lattebot.latte.vessels import PORCELAIN_DENSITY, STEEL_DENSITY, CupGeometry, PitcherGeometry  # noqa: F401
+from lattebot.latte.vessels import (COFFEE_DENSITY, MILK_DENSITY, PORCELAIN_DENSITY, STEEL_DENSITY,  # noqa: F401
+                                    CupGeometry, PitcherGeometry)
 from lattebot.robot import yumi
-from lattebot.robot.frames import TABLE_TOP_IN_TABLE
+from lattebot.robot.frames import GRAVITY, TABLE_TOP_IN_TABLE  # noqa: F401  (GRAVITY re-exported)
 from lattebot.robot.description import (
     SMART_GRIPPER_COG,
     SMART_GRIPPER_MASS,
@@ -76,12 +77,6 @@ TABLE_THICKNESS = 0.04
 #: The ready pose (rad, chain order): YuMi's home pose from the robot layer, grippers tucked in.
 READY_RIGHT = yumi.HOME["right"]
 READY_LEFT = yumi.HOME["left"]
-
-#: Densities (kg/m^3).
-MILK_DENSITY = 1030.0
-COFFEE_DENSITY = 1000.0
-#: Finger mass from the URDF is 0.01 kg; the gripper base gets the rest of ABB's 0.215 kg tool load.
-GRAVITY = 9.81
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,7 @@ from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_MASS
 from lattebot.robot.frames import BODY_ABOVE_TABLE as BODY_Z
+from lattebot.robot.frames import GRAVITY  # noqa: F401  (re-exported for the steps)
 from lattebot.robot.frames import body_to_table, table_to_body
 from lattebot.robot.geometry import transform
 from lattebot.task.cell import GRIP_COMMAND, Cell, Monitor, Wrench
@@ -32,8 +33,6 @@ from lattebot.task.recipe import APPROACH_HEIGHT, BrewReport, Event
 from lattebot.task.scenario import Scenario
 from lattebot.task.world import DOWN, World, held_capsule
 
-#: Gravity (m/s^2), as the F/T payload arithmetic uses it (the workcell's own value).
-GRAVITY = 9.81
 #: Cartesian limits of the approach, lift and place lines (m/s, m/s^2, m/s^3; rad/s ...). The seed's
 #: CoppeliaSim values (0.13 m/s^2, 0.1 m/s^3) make a 7 cm line take 2.5 s; these are still well
 #: inside what the joints allow, which every line is checked against.

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lattebot.latte.vessels import COFFEE_DENSITY, MILK_DENSITY  # noqa: F401  (the pour weighs milk by it)
 from lattebot.motion.trajectory import arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_MASS
@@ -28,9 +29,6 @@ from lattebot.task.skills import (GRAVITY, BrewState, StepFailed, event, ft_worl
                                   retreat, shifted, tcp_pose)
 from lattebot.task.world import World
 
-#: Density of the espresso (kg/m^3) and of the milk, as the recipe weighs them.
-COFFEE_DENSITY = 1000.0
-MILK_DENSITY = 1030.0
 #: A calibrated F/T bias above this (N) is reported as a fault.
 FT_BIAS_REPORTED = 0.1
 #: Still time before (s) and during (s) the F/T calibration.
