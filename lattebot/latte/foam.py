@@ -107,7 +107,6 @@ Physics (each term, with its source or assumption)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -116,8 +115,6 @@ from scipy import ndimage
 
 from lattebot.errors import InputError
 from lattebot.latte import _kernels
-from lattebot.latte.pitcher import ML, Cup, Pitcher, VolumeLedger, stream_impact, G
-from lattebot.latte.program import PourProgram
 from lattebot.latte.foam_model import (  # noqa: F401  (part of this module's interface)
     DEPTH_DIVE,
     DEPTH_FLOAT,
@@ -131,6 +128,8 @@ from lattebot.latte.foam_model import (  # noqa: F401  (part of this module's in
     penetration_depth,
     pitcher_tilts,
 )
+from lattebot.latte.pitcher import ML, Cup, Pitcher
+from lattebot.latte.program import PourProgram
 
 # --------------------------------------------------------------------------- simulator
 FrameCallback = Callable[["SurfaceSim", float], None]

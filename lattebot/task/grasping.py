@@ -47,6 +47,11 @@ BASELINE_S = 0.06
 LINE_SETTLE_S = 0.05
 #: Time (s) of the short re-centring and back-off lines.
 SHORT_LINE_S = 0.6
+#: A quintic line's peak speed is this many times its mean speed; an approach's lines last at least
+#: MIN_LINE_S and move above the goal at ABOVE_SPEED (m/s peak).
+QUINTIC_PEAK = 1.875
+MIN_LINE_S = 0.4
+ABOVE_SPEED = 0.1
 
 
 def closing_axis(cell: Cell, side: str) -> np.ndarray:
@@ -324,11 +329,11 @@ def guarded_approach(cell: Cell, side: str, T_goal: np.ndarray, clearance: float
         above = shifted(goal, clearance * up)
         dist = float(np.linalg.norm(above[:3, 3] - tcp_pose(cell, side)[:3, 3]))
         if dist > 1e-4:
-            r = move_tcp(cell, side, above, max(0.4, 1.875 * dist / 0.1), _with_side(cell, side, opening))
+            r = move_tcp(cell, side, above, max(MIN_LINE_S, QUINTIC_PEAK * dist / ABOVE_SPEED), _with_side(cell, side, opening))
             if not r.completed:
                 raise LattebotError(f"moving above the approach goal failed: {r.reason}")
         guard = ForceGuard(side, *baseline_wrench(cell, side), force_limit)
-        r = move_tcp(cell, side, goal, max(0.4, 1.875 * clearance / speed), _with_side(cell, side, opening),
+        r = move_tcp(cell, side, goal, max(MIN_LINE_S, QUINTIC_PEAK * clearance / speed), _with_side(cell, side, opening),
                      monitor=guard)
         if r.completed:
             attempts.append(ApproachAttempt(tried, True, None, None, None, guard.peak))

@@ -31,7 +31,7 @@ from lattebot.task.flow_control import (FlowController, PourWeigher, ThreeStageL
                                         planned_vertical_accelerations, turn_about)
 from lattebot.task.pour_plan import LEAD_IN_S, PLAN_RATE, PourPlan, PourStation, plan_pour, robot_program, spout_direction
 from lattebot.task.skills import (GRAVITY, PLANNING_LIMITS, PREFERRED_PSI, BrewState, StepFailed, event, force_world,
-                                  hold_capsule, ik_near, joint_move, tcp_pose)
+                                  held_sides, hold_capsule, ik_near, joint_move, tcp_pose)
 from lattebot.task.steps import MILK_DENSITY
 from lattebot.task.world import World
 
@@ -199,8 +199,7 @@ def pour_start(cell: Cell, world: World, st: BrewState, plan: PourPlan) -> PourS
     st.cm.hold("left", None)
     st.cm.hold("right", None)
     why = []
-    fingers, held_now = cell.gripper_opening(), frozenset(s for s, c in zip(("left", "right"), cell.gripper_command())
-                                                          if c <= 0.0005)
+    fingers, held_now = cell.gripper_opening(), held_sides(cell)
 
     def vessels_along(stride: int) -> dict[str, np.ndarray]:
         sel = range(0, len(plan.t), stride)

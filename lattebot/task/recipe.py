@@ -2,8 +2,8 @@
 
 This is the part of the job that does not depend on how it is executed: the order of the steps
 (the seed's pipeline: locate, compute the kinematics, move, verify with F/T and camera, work),
-where the stations are, and the value types a run fills in. :mod:`lattebot.sim.brew` executes it in
-the MuJoCo workcell.
+where the stations are, and the value types a run fills in. :mod:`lattebot.task.brew` runs the steps
+on any robot cell; :mod:`lattebot.sim.brew` is the episode in the MuJoCo workcell.
 
 Positions are in the table frame (m) unless a name says ``yumi_body``.
 """

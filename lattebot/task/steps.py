@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from lattebot.latte.vessels import COFFEE_DENSITY, MILK_DENSITY  # noqa: F401  (the pour weighs milk by it)
-from lattebot.motion.trajectory import arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_MASS
 from lattebot.robot.frames import BODY_ABOVE_TABLE as BODY_Z
@@ -129,8 +128,8 @@ class Served:
 
     @property
     def detail(self) -> str:
-        return (f"cup served at ({self.position[0]:.3f}, {self.position[1]:.3f}) m, {self.tilt_deg:.1f} deg from "
-                "upright (camera)")
+        tilt = "rim tilt not measured" if np.isnan(self.tilt_deg) else f"{self.tilt_deg:.1f} deg from upright"
+        return f"cup served at ({self.position[0]:.3f}, {self.position[1]:.3f}) m, {tilt} (camera)"
 
 
 @dataclass(frozen=True)
@@ -417,5 +416,3 @@ def _set_down_held(cell: Cell, world: World, st: BrewState, side: str) -> None:
     set_down(cell, world, st, side, T, vessel)
     event(cell, st, "stop", f"the {vessel} was set down on the table at ({pos[0]:.2f}, {pos[1]:.2f}) m")
 
-
-_ = arm_slice  # re-exported for the pour module's convenience

@@ -4,17 +4,12 @@ anything moves."""
 
 import dataclasses
 import json
-import math
 
 import numpy as np
 import pytest
 
-from lattebot.latte import patterns
-from lattebot.latte.pitcher import Pitcher
-from lattebot.task import pour_plan
-from lattebot.task.recipe import STEPS, check_payload
+from lattebot.task.recipe import STEPS
 from lattebot.task.scenario import Faults, load_scenario
-from lattebot.errors import InputError
 
 
 # ------------------------------------------------------------------ in the workcell

@@ -42,3 +42,21 @@ def test_a_slippery_cup_is_grasped_lifted_and_weighed():
     assert b.cell.body_position("cup")[2] > 0.05
     # every failed attempt is reported with its reason
     assert all("failed" in e.detail for e in st.report.events if e.kind == "regrasp" and "attempt" in e.detail)
+
+
+def test_the_mujoco_cell_and_world_are_a_cell_and_a_world_and_the_world_holds_beliefs():
+    import numpy as np
+
+    from lattebot.task.cell import Cell
+    from lattebot.task.world import World
+
+    sc = scenario.load_scenario()
+    b = Brew(sc)
+    assert isinstance(b.robot, Cell) and isinstance(b.world, World)
+    # The planner checks paths against where it believes the cup is, not where the simulation has it.
+    q = b.robot.measured_q()[None, :]
+    assert b.world.path_clear(q, b.robot.gripper_opening(), frozenset()) is None
+    T = np.eye(4)
+    T[:3, 3] = b.world.site("serving_spot")
+    b.world.place("cup", T)
+    assert np.allclose(b.world.poses["cup"], T) and b.cell.body_position("cup")[0] == pytest.approx(sc.cup.x)

@@ -6,9 +6,9 @@ import pytest
 from lattebot.errors import JointLimitError
 from lattebot.motion.trajectory import Trajectory
 from lattebot.robot import yumi
-from lattebot.sim import grasp, run, scene
+from lattebot.sim import run, scene
 from lattebot.sim.cell import MujocoCell
-from lattebot.task import grasping, skills
+from lattebot.task import skills
 
 
 @pytest.fixture(scope="module")
