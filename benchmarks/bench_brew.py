@@ -8,7 +8,7 @@ counts as a success when the latte is served with zero limit violations and no s
 resolution of the pour ledger) and nothing dropped. The speed ratio is robot time (cycle) over wall
 time of planning and simulating the job (the latte-art simulation of the executed pour included),
 both measured in the same run. Each served heart is measured (notch, point, symmetry) and counted
-as recognisable as in tests/test_brew.py. Results go to benchmarks/results/brew.json.
+as recognisable as in tests/e2e/test_brew.py. Results go to benchmarks/results/brew.json.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def _run(sc) -> dict:  # type: ignore[no-untyped-def]
 
 def _heart(out: Path) -> dict:
     """The executed heart's shape (mm): notch, point (and what a round blob of its width has), symmetry;
-    ``recognisable`` as in tests/test_brew.py: a notch over 4 mm and a point 1 mm beyond a round blob's."""
+    ``recognisable`` as in tests/e2e/test_brew.py: a notch over 4 mm and a point 1 mm beyond a round blob's."""
     from lattebot.latte import analysis
 
     meta = json.loads((out / "latte.json").read_text())

@@ -30,7 +30,7 @@ import numpy as np
 from lattebot.errors import InputError, JointLimitError, LattebotError
 from lattebot.latte.transfer import transfer_step
 from lattebot.latte.vessels import COFFEE_DENSITY, MILK_DENSITY
-from lattebot.motion.trajectory import Trajectory, arm_slice
+from lattebot.motion.trajectory import DEFAULT_RATE, Trajectory, arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import PAYLOAD_LIMIT, SMART_GRIPPER_COG, SMART_GRIPPER_MASS
 from lattebot.robot.frames import GRAVITY, body_to_table
@@ -119,7 +119,7 @@ class KinematicCell:
     """:class:`lattebot.task.cell.Cell` on a kinematic world built from a scenario (see the module)."""
 
     def __init__(self, scenario: Scenario, world: KinematicWorld | None = None, faults: KinematicFaults = KinematicFaults(),
-                 rate: float = 250.0, ft_force_noise: float = 0.05, ft_torque_noise: float = 0.002,
+                 rate: float = DEFAULT_RATE, ft_force_noise: float = 0.05, ft_torque_noise: float = 0.002,
                  espresso_flow_ml_s: float = 8.0, milk_reserve_ml: float = 60.0, seed: int = 0) -> None:
         self.world = world or KinematicWorld(scenario)
         self.faults = faults

@@ -2,8 +2,10 @@
 and the vessels as simple solids (:class:`lattebot.task.world.World`, no MuJoCo).
 
 Path clearance: every ``stride``-th sample, the capsule model's own check (arm-arm, arm-body,
-table) and the robot's link capsules against the machine's boxes and the vessels' cylinders (a
-held vessel moves with its TCP and is not checked against its own gripper). Table frame (m).
+table), then three points of each arm (elbow, wrist, flange) against the machine's boxes and the
+vessels' cylinders (a held vessel moves with its TCP and is not checked). Coarser than the MuJoCo
+world's mesh check: the kinematic backend is for the recipe's logic, not for clearance figures.
+Table frame (m).
 """
 
 from __future__ import annotations
@@ -128,9 +130,9 @@ class KinematicWorld:
         return None
 
     def _link_points(self, q: np.ndarray) -> np.ndarray:
-        """Points along each arm's link capsules from the elbow to the gripper (N, P, 3), table frame,
-        each grown towards the obstacle by its capsule radius only at its axis (a conservative
-        coarse check for the kinematic backend)."""
+        """Three points of each arm (N, 6, 3), table frame: the elbow (link 4), the wrist (link 6) and
+        the flange. A coarse check, enough for the kinematic backend's tests: the capsule model
+        covers the arms themselves, these points the machine and the vessels."""
         from lattebot.robot import yumi
         from lattebot.robot.frames import body_to_table
 

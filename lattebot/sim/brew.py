@@ -20,7 +20,7 @@ from lattebot.robot.description import SMART_GRIPPER_MASS
 from lattebot.sim.cell import MujocoCell
 from lattebot.sim.joblog import JobLog  # noqa: F401  (the brew's public log)
 from lattebot.sim.milk_transfer import PourPlant
-from lattebot.sim.scene import COFFEE_DENSITY, GRAVITY, FTConfig, SceneConfig, Workcell
+from lattebot.sim.scene import COFFEE_DENSITY, FULL_PITCHER_KG, GRAVITY, FTConfig, SceneConfig, Workcell
 from lattebot.sim.world import MujocoWorld
 from lattebot.task import recipe
 from lattebot.task.brew import run_recipe
@@ -30,8 +30,6 @@ from lattebot.task.skills import BrewState, StepFailed  # noqa: F401  (re-export
 
 #: Milk the pitcher holds beyond what the recipe pours (ml): a pitcher cannot pour itself empty.
 MILK_RESERVE_ML = 60.0
-#: The full pitcher's mass (kg) the F/T-bias fault is scaled by (latte.md's 385 g).
-FULL_PITCHER_KG = 0.385
 #: Where a missing pitcher is put: on the table's back corner, out of the way (table frame, m).
 MISSING_PITCHER_AT = (-0.25, -0.55, 0.0)
 

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from lattebot.errors import InputError, LattebotError
-from lattebot.motion.trajectory import Trajectory
+from lattebot.motion.trajectory import DEFAULT_RATE, Trajectory
 from lattebot.robot.frames import table_to_body
 from lattebot.sim import grasp
 from lattebot.sim.run import RunConfig, Servo, execute, unexpected_contacts
@@ -98,7 +98,7 @@ class MujocoStream:
 class MujocoCell:
     """:class:`lattebot.task.cell.Cell` on a :class:`~lattebot.sim.scene.Workcell`."""
 
-    def __init__(self, workcell: Workcell, rate: float = 250.0, espresso_flow_ml_s: float = 8.0,
+    def __init__(self, workcell: Workcell, rate: float = DEFAULT_RATE, espresso_flow_ml_s: float = 8.0,
                  coffee_density: float = 1000.0) -> None:
         self.workcell = workcell
         self.rate = float(rate)

@@ -66,6 +66,8 @@ from lattebot.task.scenario import (  # noqa: F401  (the camera's placement is r
 )
 
 SIDES = ("left", "right")
+#: The full milk pitcher's mass (kg), latte.md's 385 g: the default fill, and the scale of the F/T-bias fault.
+FULL_PITCHER_KG = 0.385
 _S = {"left": "l", "right": "r"}
 
 #: Height of the table top in the world frame (m): the robot's base plate rests on it.
@@ -107,7 +109,7 @@ class SceneConfig:
     serving: Placement = Placement(*SERVING_DEFAULT)
     cup_geometry: CupGeometry = CupGeometry()
     pitcher_geometry: PitcherGeometry = PitcherGeometry()
-    #: Milk in the pitcher at start (ml); None fills it so the pitcher weighs 385 g (latte.md).
+    #: Milk in the pitcher at start (ml); None fills it so the pitcher weighs FULL_PITCHER_KG.
     pitcher_milk_ml: float | None = None
     cup_liquid_ml: float = 0.0
     grip_force: float = 20.0

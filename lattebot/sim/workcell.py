@@ -12,7 +12,7 @@ import numpy as np
 
 from lattebot.errors import InputError
 from lattebot.robot.description import load_description
-from lattebot.sim.scene import (_S, COFFEE_DENSITY, MILK_DENSITY, PLACEABLE_X, PLACEABLE_Y, READY_NAMES, SIDES,
+from lattebot.sim.scene import (_S, COFFEE_DENSITY, FULL_PITCHER_KG, MILK_DENSITY, PLACEABLE_X, PLACEABLE_Y, READY_NAMES, SIDES,
                                 TABLE_TOP_Z, CupGeometry, Placement, SceneConfig, _compile, _yaw_quat, build_mjcf,
                                 cup_capacity_ml)
 from lattebot.task.cell import Wrench
@@ -130,7 +130,7 @@ class Workcell:
         milk = self.config.pitcher_milk_ml
         if milk is None:
             empty = self.vessel_mass("pitcher", with_liquid=False)
-            milk = max(0.0, (0.385 - empty) / MILK_DENSITY * 1e6)
+            milk = max(0.0, (FULL_PITCHER_KG - empty) / MILK_DENSITY * 1e6)
         self.set_liquid("pitcher", milk, MILK_DENSITY)
         self.set_liquid("cup", self.config.cup_liquid_ml, COFFEE_DENSITY)
         mujoco.mj_forward(self.model, self.data)
