@@ -78,3 +78,18 @@ SEED_DH_TABLE = [
     (-np.pi / 2, 2.7, 0.0, -np.pi),
     (-np.pi / 2, 2.7, 3.6, np.pi),
 ]
+
+
+@pytest.fixture(scope="session")
+def default_brew(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """The default scenario brewed once for the whole session (no video; with the RAPID modules):
+    (report.json record, output folder). Tests read it, never write into it."""
+    import json
+
+    from lattebot.brew_command import brew
+    from lattebot.task.scenario import load_scenario
+
+    out = tmp_path_factory.mktemp("default_brew")
+    report = brew(load_scenario(None), out, video=False, progress=False)
+    assert json.loads((out / "report.json").read_text())["success"] == report["success"]
+    return report, out

@@ -32,9 +32,9 @@ def vessel_load(cell: Workcell, vessel: str, ml: float, density: float) -> tuple
     pitcher in the right), from the workcell's bodies."""
     import mujoco
 
-    from lattebot.sim.brew import Grips
+    from lattebot.sim.world import workcell_grips
 
-    grip = getattr(Grips.of(cell), vessel)
+    grip = workcell_grips(cell).of(vessel)
     m = cell.model
     cell.set_liquid(vessel, ml, density)
     b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, vessel)

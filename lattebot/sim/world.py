@@ -36,6 +36,18 @@ def placement_pose(p: Placement) -> np.ndarray:
     return transform(rot_z(p.yaw), np.array([p.x, p.y, 0.0]))
 
 
+def workcell_grips(workcell: Workcell) -> Grips:
+    """The grips on the workcell's props, from the handles' sites of its compiled model."""
+    import mujoco
+
+    m = workcell.model
+
+    def site_in_body(site: str) -> np.ndarray:
+        return m.site_pos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)].copy()
+
+    return Grips.at(site_in_body("cup_handle"), site_in_body("pitcher_handle"))
+
+
 class MujocoWorld:
     """The planning scene of one workcell (its compiled model; never its simulation data)."""
 
@@ -46,11 +58,7 @@ class MujocoWorld:
         m = self.model = w.model
         self.cup_geometry: CupGeometry = w.config.cup_geometry
         self.pitcher_geometry: PitcherGeometry = w.config.pitcher_geometry
-
-        def site_in_body(site: str) -> np.ndarray:
-            return m.site_pos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)].copy()
-
-        self.grips = Grips.at(site_in_body("cup_handle"), site_in_body("pitcher_handle"))
+        self.grips = workcell_grips(w)
         self._mass = {}
         for v in VESSELS:
             self._mass[v] = float(m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, v)])

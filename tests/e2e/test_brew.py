@@ -30,10 +30,7 @@ def _step(rep, name):
     return next(s for s in rep["steps"] if s["name"] == name)
 
 
-@pytest.fixture(scope="module")
-def default_brew(tmp_path_factory):
-    out = tmp_path_factory.mktemp("brew")
-    return _brew(out), out
+# ``default_brew`` (tests/conftest.py): the default scenario brewed once for the session.
 
 
 def test_the_default_brew_serves_a_latte_within_every_limit(default_brew):

@@ -8,7 +8,6 @@ import json
 import numpy as np
 import pytest
 
-from lattebot.brew_command import brew
 from lattebot.motion.trajectory import Trajectory
 from lattebot.rapid.export import parse_program
 from lattebot.rapid.lint import lint
@@ -19,9 +18,8 @@ from lattebot.task.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")
-def brewed(tmp_path_factory):  # type: ignore[no-untyped-def]
-    out = tmp_path_factory.mktemp("brew")
-    report = brew(load_scenario(None), out, video=False, progress=False)
+def brewed(default_brew):  # type: ignore[no-untyped-def]
+    report, out = default_brew  # the session's one default brew (tests/conftest.py)
     assert report["success"], report.get("failure")
     texts = {t: (out / "rapid" / f"{t}.mod").read_text() for t in TASKS}
     return out, report, texts
