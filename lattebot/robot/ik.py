@@ -19,13 +19,14 @@ two-dimensional (Elias & Wen, arXiv 2505.23111), so we search. The design (docs/
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from lattebot.errors import ConvergenceError, InputError, JointLimitError, UnreachableError
-from lattebot.robot import _fast
-from lattebot.robot.geometry import check_rigid, wrap_to_pi
+from lattebot.errors import ConvergenceError, InputError, JointLimitError, NotRigidError, UnreachableError
+from lattebot.robot import _local, _search
+from lattebot.robot.geometry import check_rigid
 from lattebot.robot.kinematics import Arm
 
 #: Grid over (q2, q6) for the complete IK. Chosen by the completeness benchmark (docs/ik-design.md).
@@ -62,19 +63,6 @@ class IKSolutions:
         return len(self.q)
 
 
-@dataclass(frozen=True)
-class _Grid:
-    """The (q2, q6) search grid and everything about it that does not depend on the target."""
-
-    q2: np.ndarray  # (n2,)
-    q6: np.ndarray  # (n6,)
-    R2: np.ndarray  # (n2, 3, 3) rot(H2, q2)
-    X13: np.ndarray  # (n2, 3) where axes 1 and 3 meet, yumi_body
-    R6: np.ndarray  # (n6, 3, 3) rot(H6, q6)
-    lam7: np.ndarray  # (n6,) where axes 5 and 7 meet, along axis 7 from the joint-7 origin
-    lam5: np.ndarray  # (n6,) the same point along axis 5 from the joint-5 origin
-
-
 class IKArm(Arm):
     """An :class:`Arm` with complete arm-angle IK (:meth:`ik`) and local IK (:meth:`ik_nearest`)."""
 
@@ -82,24 +70,16 @@ class IKArm(Arm):
         super().__init__(description, reference)
         q2 = _grid_nodes(self.lower[1], self.upper[1], GRID_Q2)
         q6 = _grid_nodes(self.lower[5], self.upper[5], GRID_Q6)
-        shoulder = [_fast.shoulder_node(self.H, self.O, v) for v in q2]
-        wrist = [_fast.wrist_node(self.H, self.O, v) for v in q6]
-        self._grid = _Grid(q2, q6, np.array([s[0] for s in shoulder]).reshape(-1, 3, 3), np.array([s[1] for s in shoulder]),
-                           np.array([w[0] for w in wrist]).reshape(-1, 3, 3), np.array([w[1] for w in wrist]),
-                           np.array([w[2] for w in wrist]))
         self._flange_zero = self.frames["flange"].zero_pose
         # T_frame = T_flange @ offset, so T_flange = T_frame @ inv(offset): fixed per frame.
         self._frame_to_flange = {name: np.linalg.inv(np.linalg.inv(self._flange_zero) @ f.zero_pose)
                                  for name, f in self.frames.items() if f.moved_by == 7}
-        self._fast = _fast.ArmData.from_arm(self)
+        self._flange_offset = {**self._frame_to_flange, "flange": np.eye(4)}
+        self._pack = _search.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
+                                      self.shoulder, self._wrist_zero, self.reference, self.lower, self.upper)
+        self._grid_pack = _search.pack_grid(self._pack, q2, q6)
+        self._r = np.empty((2, len(q2), len(q6), 3))  # grid residuals, scratch
         self._max_reach: float | None = None
-
-    def _flange_to_link7(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(R_07, o7): the chain's cumulative rotation and the joint-7 origin for flange pose T."""
-        F = self._flange_zero
-        R07 = T[:3, :3] @ F[:3, :3].T
-        o7 = T[:3, 3] + R07 @ (self.O[6] - F[:3, 3])
-        return R07, o7
 
     # ------------------------------------------------------------------ public IK
     def _flange_target(self, T: np.ndarray, frame: str) -> np.ndarray:
@@ -138,8 +118,8 @@ class IKArm(Arm):
         if not np.isfinite(psi):
             raise InputError("arm angle psi must be finite (radians)")
         Tf = self._flange_target(T, frame)
-        wrist = self.wrist_point(Tf)
-        reach = float(np.linalg.norm(wrist - self.shoulder))
+        pose = np.empty(_search.POSE_SIZE)
+        reach, defined = _search.prepare_pose(self._pack, Tf, psi, pose)
         if reach > self.max_reach + 1e-9:
             out = reach - self.max_reach
             raise UnreachableError(
@@ -147,53 +127,11 @@ class IKArm(Arm):
                 f"{reach * 1000:.1f} mm from the shoulder, the arm reaches at most {self.max_reach * 1000:.1f} mm",
                 distance=out,
             )
-        R07, o7 = self._flange_to_link7(Tf)
-        _, e_ce, n_sew = self.sew_plane(wrist, psi)
-        g = self._grid
-        r = np.empty((len(g.q2), len(g.q6), 2, 3))
-        _fast.chain_grid(self.H, self.O, g.R2, g.X13, g.R6, g.lam7, g.lam5, R07, o7, e_ce, n_sew, r)
-        seeds, cells = _fast.grid_seeds(self.H, self.O, g.R2, g.X13, g.R6, g.lam7, g.lam5, g.q2, g.q6, R07, o7,
-                                        e_ce, n_sew, r, NEAR_MISS, NEAR_FOLD, SUBGRID)
-        if len(seeds) == 0:
-            return _empty()
-        q, err = self._newton(seeds[:, 0], Tf, psi)
-        # A seed that converged far outside its cell found some other root (this happens where two
-        # roots are close, e.g. where SP4's branches fold): try the cell's other corners too.
-        w2, w6 = cells[:, 1] - cells[:, 0], cells[:, 3] - cells[:, 2]
-        escaped = (err < RESIDUAL_TOL) & ((q[:, 1] < cells[:, 0] - w2) | (q[:, 1] > cells[:, 1] + w2)
-                                          | (q[:, 5] < cells[:, 2] - w6) | (q[:, 5] > cells[:, 3] + w6))
-        if escaped.any():
-            q_more, err_more = self._newton(seeds[escaped, 1:].reshape(-1, 7), Tf, psi)
-            q, err = np.vstack([q, q_more]), np.concatenate([err, err_more])
-        ok = err < RESIDUAL_TOL
-        q, err = wrap_to_pi(q[ok]), err[ok]
-        first = _first_of_duplicates(q)
-        q, err = q[first], err[first]
-        J = self._jacobians(q, Tf, psi)
-        sigma = np.linalg.svd(J, compute_uv=False)[:, -1] if len(q) else np.zeros(0)
-        # Near-singular roots get a search for a close partner along the augmented null direction.
-        partners = [qi + np.array([-0.3, -0.1, -0.03, 0.03, 0.1, 0.3])[:, None] * np.linalg.svd(Ji)[2][-1]
-                    for qi, Ji, si in zip(q, J, sigma) if si < PARTNER_SIGMA]
-        if partners:
-            q_more, err_more = self._newton(np.vstack(partners), Tf, psi)
-            ok = err_more < RESIDUAL_TOL
-            q, err = np.vstack([q, wrap_to_pi(q_more[ok])]), np.concatenate([err, err_more[ok]])
-            first = _first_of_duplicates(q)
-            q, err = q[first], err[first]
-            J = self._jacobians(q, Tf, psi)
-            sigma = np.linalg.svd(J, compute_uv=False)[:, -1]
-        return _select(q, err, sigma, self.lower, self.upper)
-
-    def _newton(self, seeds: np.ndarray, Tf: np.ndarray, psi: float,
-                max_iter: int = NEWTON_ITERS) -> tuple[np.ndarray, np.ndarray]:
-        f = self._fast
-        return _fast.polish(self.H, self.O, f.flange_R, f.flange_p, self.shoulder, self._wrist_zero,
-                            self.reference, np.ascontiguousarray(Tf), psi, np.ascontiguousarray(seeds), max_iter)
-
-    def _jacobians(self, q: np.ndarray, Tf: np.ndarray, psi: float) -> np.ndarray:
-        f = self._fast
-        return _fast.augmented_jacobians(self.H, self.O, f.flange_R, f.flange_p, self.shoulder, self._wrist_zero,
-                                         self.reference, np.ascontiguousarray(Tf), psi, np.ascontiguousarray(q))
+        if not defined:
+            raise InputError("the shoulder-wrist line is parallel to the arm-angle reference: arm angle undefined")
+        q, err, sigma = _search.solve(self._pack, self._grid_pack, pose, self._r, NEAR_MISS, NEAR_FOLD, SUBGRID,
+                                      NEWTON_ITERS, PARTNER_SIGMA, RESIDUAL_TOL)
+        return IKSolutions(q, err, sigma, sigma < SINGULAR_SIGMA)
 
     def ik(self, T: np.ndarray, psi: float, frame: str = "flange") -> np.ndarray:
         """Every configuration within the joint limits with fk(q, frame) == T and sew_angle(q) == psi.
@@ -221,25 +159,36 @@ class IKArm(Arm):
         :class:`JointLimitError` when the held-psi solution lies outside the limits, and
         :class:`UnreachableError` when T is beyond reach.
         """
-        q_seed = self._check_q(q_seed)
-        if q_seed.shape != (7,):
-            raise InputError(f"q_seed must have shape (7,), got {q_seed.shape}")
-        Tf = self._flange_target(T, frame)
-        if psi is None:
-            q, err, iters = _fast.dls(self._fast, Tf, q_seed, max_iter, max_step)
-            if not err < RESIDUAL_TOL:
-                # Near a singularity damped least squares can stall; holding the seed's arm angle
-                # gives Newton a well-posed square system instead.
-                qs, errs = self._newton(q_seed[None], Tf, float(self.sew_angle(q_seed)), max_iter=max_iter)
-                if errs[0] < RESIDUAL_TOL and self.within_limits(_nearest_turn(qs[0], q_seed, self.lower, self.upper)):
-                    q, err = _nearest_turn(qs[0], q_seed, self.lower, self.upper), float(errs[0])
-        else:
-            psi = float(psi)
-            if not np.isfinite(psi):
+        if not (type(q_seed) is np.ndarray and q_seed.dtype == np.float64 and q_seed.shape == (7,)):
+            q_seed = np.asarray(self._check_q(q_seed), dtype=np.float64)
+            if q_seed.shape != (7,):
+                raise InputError(f"q_seed must have shape (7,), got {q_seed.shape}")
+        if not (type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4)):
+            T = check_rigid(T)
+        offset = self._flange_offset.get(frame)
+        if offset is None:
+            self._flange_target(np.eye(4), frame)  # raises the InputError that names the frame
+        hold = psi is not None
+        if hold:
+            try:
+                psi = float(psi)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"arm angle psi must be a number (radians), got {psi!r}") from exc
+            if not math.isfinite(psi):
                 raise InputError("arm angle psi must be finite (radians)")
-            qs, errs = self._newton(q_seed[None], Tf, psi, max_iter=max_iter)
-            q, err, iters = qs[0], float(errs[0]), max_iter
-        if not err < RESIDUAL_TOL:
+        q = np.empty(7)
+        status, err, iters, joint = _local.nearest(self._pack, T, offset, q_seed, psi if hold else 0.0, hold,
+                                                   max_iter, max_step, -1.0 if max_jump is None else float(max_jump),
+                                                   RESIDUAL_TOL, q)
+        if status == _local.OK:
+            return q
+        if status == _local.NOT_RIGID:
+            check_rigid(T)  # raises the specific NotRigidError
+            raise NotRigidError("pose is not a rigid transform")
+        if status == _local.BAD_SEED:
+            self._check_q(q_seed)  # raises: joint angles contain NaN or infinity
+        if status == _local.NOT_CONVERGED:
+            Tf = self._flange_target(T, frame)
             reach = float(np.linalg.norm(self.wrist_point(Tf) - self.shoulder))
             if reach > self.max_reach + 1e-9:
                 out = reach - self.max_reach
@@ -250,27 +199,16 @@ class IKArm(Arm):
                 "the seed is too far from a solution, a singularity or a joint limit is in the way: "
                 "use ik(T, psi) for all solutions, or a closer seed"
             )
-        if max_jump is not None and np.abs(q - q_seed).max() > max_jump:
-            j = int(np.argmax(np.abs(q - q_seed)))
+        if status == _local.JUMP:
             raise ConvergenceError(
-                f"the nearest solution found moves {self.joint_names[j]} by {abs(q[j] - q_seed[j]):.2f} rad from the "
-                f"seed (more than max_jump = {max_jump} rad): a branch switch, not path tracking. Near a singularity "
-                "hold the arm angle (psi=...) or plan a joint move"
+                f"the nearest solution found moves {self.joint_names[joint]} by {abs(q[joint] - q_seed[joint]):.2f} rad "
+                f"from the seed (more than max_jump = {max_jump} rad): a branch switch, not path tracking. Near a "
+                "singularity hold the arm angle (psi=...) or plan a joint move"
             )
-        if psi is not None:
-            q = _nearest_turn(q, q_seed, self.lower, self.upper)
-            bad = [f"{n} = {v:.4f} rad (limits {lo:.4f} .. {hi:.4f})"
-                   for n, v, lo, hi in zip(self.joint_names, q, self.lower, self.upper) if not lo - 1e-9 <= v <= hi + 1e-9]
-            if bad:
-                raise JointLimitError(f"the solution holding arm angle {psi:.4f} rad is outside the joint limits: "
-                                      + "; ".join(bad))
-        return q
-
-
-def _nearest_turn(q: np.ndarray, ref: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """q with each joint moved by whole turns to lie closest to ref, where the limits allow it."""
-    shifted = ref + wrap_to_pi(q - ref)
-    return np.where((shifted >= lower - 1e-9) & (shifted <= upper + 1e-9), shifted, q)
+        bad = [f"{n} = {v:.4f} rad (limits {lo:.4f} .. {hi:.4f})"
+               for n, v, lo, hi in zip(self.joint_names, q, self.lower, self.upper) if not lo - 1e-9 <= v <= hi + 1e-9]
+        raise JointLimitError(f"the solution holding arm angle {psi:.4f} rad is outside the joint limits: "
+                              + "; ".join(bad))
 
 
 def _grid_nodes(lower: float, upper: float, n: int) -> np.ndarray:
@@ -287,42 +225,3 @@ def _grid_nodes(lower: float, upper: float, n: int) -> np.ndarray:
     nodes = np.unique(nodes)
     # Keep nodes off exact zero, where the meeting point is undefined.
     return nodes[np.abs(nodes) > 5e-4]
-
-
-def _empty() -> IKSolutions:
-    return IKSolutions(np.zeros((0, 7)), np.zeros(0), np.zeros(0), np.zeros(0, bool))
-
-
-def _select(q: np.ndarray, err: np.ndarray, sigma: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> IKSolutions:
-    """Distinct converged roots in, with the +-2 pi turns of long-range joints added; those in limits out."""
-    ok = err < RESIDUAL_TOL
-    q, err, sigma = q[ok], err[ok], sigma[ok]
-    q, idx = _with_turn_variants(q, lower, upper)
-    err, sigma = err[idx], sigma[idx]
-    inside = np.all((q >= lower - 1e-9) & (q <= upper + 1e-9), axis=1)
-    q, err, sigma = q[inside], err[inside], sigma[inside]
-    if len(q) == 0:
-        return _empty()
-    order = np.lexsort(q.T[::-1])
-    return IKSolutions(q[order], err[order], sigma[order], sigma[order] < SINGULAR_SIGMA)
-
-
-def _first_of_duplicates(q: np.ndarray, tol: float = 1e-6) -> np.ndarray:
-    """Indices of the rows of q (n, 7) that do not repeat an earlier row (angles compared modulo 2 pi)."""
-    return _fast.first_of_duplicates(np.ascontiguousarray(q), tol)
-
-
-def _with_turn_variants(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Add q +- 2 pi for joints whose range exceeds one turn. Returns (rows, index into input)."""
-    rows, idx = [q], [np.arange(len(q))]
-    for j in np.nonzero(upper - lower > 2 * np.pi - 1e-9)[0]:
-        new_rows, new_idx = [], []
-        for block, bidx in zip(rows, idx):
-            for shift in (-2 * np.pi, 2 * np.pi):
-                b = block.copy()
-                b[:, j] += shift
-                new_rows.append(b)
-                new_idx.append(bidx)
-        rows += new_rows
-        idx += new_idx
-    return np.concatenate(rows), np.concatenate(idx)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lattebot.errors import InputError
-from lattebot.robot import _fast
+from lattebot.robot import _chain, _fast
 from lattebot.robot.description import ArmDescription
 from lattebot.robot.geometry import rot, wrap_to_pi
 
@@ -183,7 +183,7 @@ class Arm:
         f = self._frame(frame)
         flat = np.ascontiguousarray(q.reshape(-1, 7))
         out = np.empty((len(flat), 6, 7))
-        _fast.jacobian_batch(self.H, self.O, f.moved_by, f.position, flat, out)
+        _chain.jacobian_batch(self.H, self.O, f.moved_by, f.position, flat, out)
         return out.reshape(q.shape[:-1] + (6, 7))
 
     # ------------------------------------------------------------------ arm angle

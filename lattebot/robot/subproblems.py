@@ -11,13 +11,47 @@ batch dimension because the YuMi IK evaluates them on a whole search grid at onc
 - SP5: (theta1, theta2, theta3) with p0 + rot(k1, theta1) p1 = rot(k2, theta2) (p2 + rot(k3, theta3) p3).
 
 Where no exact solution exists, SP1-SP4 return the least-squares one and say so (``is_ls``).
+
+``sp1_xy`` and ``sp4_cs`` are the same two subproblems compiled for scalar 3-tuples: the complete IK's
+kernels (``_search.py``) are written as a composition of them, and the tests hold them to the
+vectorised versions.
 """
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
+from lattebot.robot import _vec as v3
 from lattebot.robot.geometry import rot
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def sp1_xy(p1, p2, k):  # type: ignore[no-untyped-def]
+    """SP1 on 3-tuples: (x, y) with theta = atan2(y, x) rotating p1 onto p2 about unit k.
+
+    x = p1_perp . p2 and y = (k x p1) . p2, unnormalised: a caller that only needs cos and sin
+    divides by hypot(x, y) and never calls a trig function.
+    """
+    return v3.dot(p1, p2) - v3.dot(k, p1) * v3.dot(k, p2), v3.dot(v3.cross(k, p1), p2)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def sp4_cs(h, p, k, d):  # type: ignore[no-untyped-def]
+    """SP4 on 3-tuples: h . rot(k, theta) p = d. Returns (c_a, s_a, c_b, s_b, is_ls), the cos and
+    sin of both angles; without exact solution (is_ls) both are the least-squares angle."""
+    kp = v3.dot(k, p)
+    a_cos = v3.dot(h, p) - kp * v3.dot(h, k)
+    a_sin = v3.dot(v3.cross(k, p), h)
+    na = math.sqrt(a_cos * a_cos + a_sin * a_sin)
+    ratio = (d - v3.dot(h, k) * kp) / na if na > 0 else 0.0
+    is_ls = abs(ratio) > 1.0
+    ratio = min(1.0, max(-1.0, ratio))
+    cb, sb = (a_cos / na, a_sin / na) if na > 0 else (1.0, 0.0)
+    sp = math.sqrt(1.0 - ratio * ratio)
+    return cb * ratio - sb * sp, sb * ratio + cb * sp, cb * ratio + sb * sp, sb * ratio - cb * sp, is_ls
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:

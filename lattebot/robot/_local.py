@@ -1,0 +1,183 @@
+"""Compiled local IK for dense paths (``IKArm.ik_nearest``): the whole call in one kernel.
+
+Input checks that cost microseconds in Python (a finite, rigid target; a finite seed), the frame
+offset, the solve, the whole-turn choice nearest the seed, the limit and branch-jump checks all
+happen here; the kernel returns a status code, and the Python side only builds the error message.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from lattebot.robot import _chain
+from lattebot.robot import _vec as v3
+from lattebot.robot._search import arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0
+
+_JIT = dict(cache=True, error_model="numpy")
+
+OK, NOT_RIGID, NOT_CONVERGED, JUMP, OUTSIDE_LIMITS, BAD_SEED = 0, 1, 2, 3, 4, 5
+
+
+@numba.njit(**_JIT)
+def rigid(T, tol):  # type: ignore[no-untyped-def]
+    """True when T (4, 4) is finite, its rotation orthonormal with det +1 (to tol) and its last row [0 0 0 1]."""
+    for a in range(4):
+        for b in range(4):
+            if not math.isfinite(T[a, b]):
+                return False
+    for a in range(3):
+        for b in range(3):
+            if abs(T[a, b]) > 2.0:
+                return False
+    for p in range(3):
+        for q in range(p, 3):
+            d = T[0, p] * T[0, q] + T[1, p] * T[1, q] + T[2, p] * T[2, q]
+            if abs(d - (1.0 if p == q else 0.0)) > tol:
+                return False
+    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
+    if not det > 0:
+        return False
+    return max(abs(T[3, 0]), abs(T[3, 1]), abs(T[3, 2]), abs(T[3, 3] - 1.0)) <= tol
+
+
+@numba.njit(**_JIT)
+def _to_flange(T, offset, Tf):  # type: ignore[no-untyped-def]
+    """Tf = T @ offset (the flange pose for a target given in a frame attached after joint 7)."""
+    for a in range(4):
+        for b in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += T[a, k] * offset[k, b]
+            Tf[a, b] = acc
+
+
+@numba.njit(**_JIT)
+def _dls(arm, T, q, max_iter, max_step, J, R, p, A, e, y):  # type: ignore[no-untyped-def]
+    """Damped least squares on the flange pose from q (changed in place, clamped to the limits).
+    Returns (max abs error, iterations)."""
+    H, O, FR, Fp = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm)
+    lower, upper = arm_lower(arm), arm_upper(arm)
+    err = 1e300
+    it = 0
+    for it in range(max_iter + 1):
+        _chain.fk_jac(H, O, FR, Fp, q, R, p, J)
+        w = _chain.rot_log(v3.mm(v3.mat(T), v3.tr(v3.mat(R))))
+        for i in range(3):
+            e[i] = T[i, 3] - p[i]
+            e[3 + i] = w[i]
+        err = 0.0
+        for i in range(6):
+            err = max(err, abs(e[i]))
+        if err < 1e-12 or it == max_iter:
+            break
+        lam2 = min(1e-2, err * err)
+        for a in range(6):
+            for b in range(6):
+                acc = 0.0
+                for k in range(7):
+                    acc += J[a, k] * J[b, k]
+                A[a, b] = acc + (lam2 if a == b else 0.0)
+        if not _chain.solve_n(A, e, y, 6):
+            break
+        n = 0.0
+        for k in range(7):  # dq = J^T y into e (7,)
+            acc = 0.0
+            for a in range(6):
+                acc += J[a, k] * y[a]
+            e[k] = acc
+            n = max(n, abs(acc))
+        f = 1.0 if n <= max_step else max_step / n
+        for k in range(7):
+            q[k] = min(upper[k], max(lower[k], q[k] + f * e[k]))
+    return err, it
+
+
+@numba.njit(**_JIT)
+def _nearest_turn(q, ref, lower, upper):  # type: ignore[no-untyped-def]
+    """q with each joint moved by whole turns to lie closest to ref, where the limits allow it."""
+    for j in range(7):
+        d = q[j] - ref[j]
+        s = ref[j] + ((d + math.pi) % (2 * math.pi) - math.pi)
+        if lower[j] - 1e-9 <= s <= upper[j] + 1e-9:
+            q[j] = s
+
+
+@numba.njit(**_JIT)
+def _inside(q, lower, upper):  # type: ignore[no-untyped-def]
+    for j in range(7):
+        if not (lower[j] - 1e-9 <= q[j] <= upper[j] + 1e-9):
+            return False
+    return True
+
+
+@numba.njit(**_JIT)
+def _sew_of(arm, q, zs, os):  # type: ignore[no-untyped-def]
+    R = _chain.chain(arm_H(arm), arm_O(arm), q, 7, zs, os)
+    W = _chain.frame_point(arm_O(arm), R, os, 7, v3.vec(arm_W0(arm)))
+    return _chain.sew(v3.vec(arm_S(arm)), v3.vec(arm_er(arm)), W, v3.row(zs, 3))[0]
+
+
+@numba.njit(**_JIT)
+def nearest(arm, T, offset, q_seed, psi, hold, max_iter, max_step, max_jump, tol, q):  # type: ignore[no-untyped-def]
+    """ik_nearest in one call: writes the answer into q (7,). Returns (status, error, iterations, joint):
+    status OK, NOT_RIGID, BAD_SEED, NOT_CONVERGED, JUMP (joint: the one that jumped) or OUTSIDE_LIMITS
+    (joint: the first outside). ``hold``: keep arm angle psi (Newton on the 7x7 augmented system);
+    otherwise damped least squares on the pose, with the seed's arm angle held as a fallback."""
+    if not rigid(T, 1e-6):
+        return NOT_RIGID, 0.0, 0, -1
+    for j in range(7):
+        if not math.isfinite(q_seed[j]):
+            return BAD_SEED, 0.0, 0, j
+    lower, upper = arm_lower(arm), arm_upper(arm)
+    Tf = np.empty((4, 4))
+    _to_flange(T, offset, Tf)
+    A = np.empty((7, 7))
+    F = np.empty(7)
+    dq = np.empty(7)
+    zs = np.empty((7, 3))
+    os = np.empty((7, 3))
+    args = (arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm))
+    for j in range(7):
+        q[j] = q_seed[j]
+    iters = max_iter
+    if hold:
+        err = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf, psi, q, max_iter,
+                            True, A, F, dq, zs, os)
+    else:
+        J = np.empty((6, 7))
+        R = np.empty((3, 3))
+        p = np.empty(3)
+        e = np.empty(7)
+        y = np.empty(6)
+        err, iters = _dls(arm, Tf, q, max_iter, max_step, J, R, p, A, e, y)
+        if not err < tol:
+            # Near a singularity damped least squares can stall; holding the seed's arm angle gives
+            # Newton a well-posed square system instead.
+            qn = q_seed.copy()
+            errn = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf,
+                                 _sew_of(arm, q_seed, zs, os), qn, max_iter, True, A, F, dq, zs, os)
+            if errn < tol:
+                _nearest_turn(qn, q_seed, lower, upper)
+                if _inside(qn, lower, upper):
+                    for j in range(7):
+                        q[j] = qn[j]
+                    err = errn
+    if not err < tol:
+        return NOT_CONVERGED, err, iters, -1
+    if max_jump >= 0.0:
+        worst, jw = 0.0, -1
+        for j in range(7):
+            if abs(q[j] - q_seed[j]) > worst:
+                worst, jw = abs(q[j] - q_seed[j]), j
+        if worst > max_jump:
+            return JUMP, err, iters, jw
+    if hold:
+        _nearest_turn(q, q_seed, lower, upper)
+        for j in range(7):
+            if not (lower[j] - 1e-9 <= q[j] <= upper[j] + 1e-9):
+                return OUTSIDE_LIMITS, err, iters, j
+    return OK, err, iters, -1

@@ -1,0 +1,628 @@
+"""Compiled complete arm-angle IK: the (q2, q6) grid of closed-form subproblem chains, candidate
+cells, Newton polishing and the assembly of the answer, all in one call per pose.
+
+The geometry is explained in ``ik.py`` and ``docs/ik-design.md``. Per grid point the IK is a short
+composition of the IK-Geo subproblems of ``subproblems.py``:
+
+    h        the elbow axis, normal to the plane through X13, X57 and the arm-angle half-plane
+    q1       SP4   h . rot(H1, q1) axis3 = 0                         (two branches)
+    q3       SP1   rot(H3, q3) H4 = R02^T h
+    q4       SP1   rot(H4, q4) u = R03^T (X57 - o4)                  residual 1: the radii differ
+    q5, q7   SP1   after the wrist alignment                        residual 2: H5 . R47 H7 mismatch
+
+Arrays: ``arm`` is the chain (H, O, flange, SEW points, limits) packed by :func:`pack_arm`, ``grid`` the
+target-independent grid data packed by :func:`pack_grid`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from lattebot.robot import _chain
+from lattebot.robot import _vec as v3
+from lattebot.robot.subproblems import sp1_xy, sp4_cs
+
+_JIT = dict(cache=True, error_model="numpy")
+
+
+# ------------------------------------------------------------------ grid nodes (target-independent)
+@numba.njit(**_JIT)
+def shoulder_node(H, O, q2):  # type: ignore[no-untyped-def]
+    """rot(H2, q2) as a 9-tuple and X13, where axis 3 (turned by q2) meets axis 1 (q1 moves neither)."""
+    R2 = v3.rot_cs(v3.row(H, 1), math.cos(q2), math.sin(q2))
+    p3 = v3.add(v3.mv(R2, v3.sub(v3.row(O, 2), v3.row(O, 1))), v3.row(O, 1))
+    t = v3.closest(v3.row(O, 0), v3.row(H, 0), p3, v3.mv(R2, v3.row(H, 2)))
+    return R2, v3.axpy(t, v3.row(H, 0), v3.row(O, 0))
+
+
+@numba.njit(**_JIT)
+def wrist_node(H, O, q6):  # type: ignore[no-untyped-def]
+    """rot(H6, q6) as a 9-tuple and where axes 5 and 7 meet: along axis 7 from O7 (lam7), along axis 5
+    from O5 (lam5)."""
+    R6 = v3.rot_cs(v3.row(H, 5), math.cos(q6), math.sin(q6))
+    p7 = v3.add(v3.mv(R6, v3.sub(v3.row(O, 6), v3.row(O, 5))), v3.row(O, 5))
+    d7 = v3.mv(R6, v3.row(H, 6))
+    return R6, v3.closest(p7, d7, v3.row(O, 4), v3.row(H, 4)), v3.closest(v3.row(O, 4), v3.row(H, 4), p7, d7)
+
+
+# ------------------------------------------------------------------ one grid point
+@numba.njit(**_JIT, inline="always")
+def _elbow_axis(n_sew, e_ce, X13, X57):  # type: ignore[no-untyped-def]
+    """The elbow axis h: normal to the plane through X13 and X57 that holds n_SEW, on e_CE's side."""
+    hdir = v3.cross(n_sew, v3.sub(X57, X13))
+    return v3.scale(math.copysign(1.0, v3.dot(hdir, e_ce)) / math.sqrt(v3.dot(hdir, hdir)), hdir)
+
+
+@numba.njit(**_JIT, inline="always")
+def _after_q1(H, O, R2, c1, s1, h, g0, z7, u, rad_u, d6):  # type: ignore[no-untyped-def]
+    """The chain after q1 (cos c1, sin s1): q3 by SP1, q4 by SP1, the two residuals.
+
+    g0 = X57 - O1 (joint-1 origin), z7 the world axis 7; u, rad_u: the wrist meeting point seen from
+    joint 4 and its radius about H4; d6 = H5 . rot(H6, q6) H7. Returns (reach, alignment, c3, s3, c4, s4).
+    """
+    H1, H3, H4, H5 = v3.row(H, 0), v3.row(H, 2), v3.row(H, 3), v3.row(H, 4)
+    t4 = v3.mtv(R2, v3.rot_v(H1, c1, -s1, h))  # R02^T h
+    x3, y3 = sp1_xy(H4, t4, H3)
+    n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
+    c3, s3 = x3 * n3, y3 * n3
+    # v = R03^T (X57 - o4), o4 = o1 + R01 (D10 + R2 (D21 + R23 D32))
+    g = v3.sub(v3.mtv(R2, v3.sub(v3.rot_v(H1, c1, -s1, g0), v3.sub(v3.row(O, 1), v3.row(O, 0)))),
+               v3.sub(v3.row(O, 2), v3.row(O, 1)))
+    v = v3.sub(v3.rot_v(H3, c3, -s3, g), v3.sub(v3.row(O, 3), v3.row(O, 2)))
+    v_ax = v3.dot(v, H4)
+    rad_v = math.sqrt(max(0.0, v3.dot(v, v) - v_ax * v_ax))
+    x4, y4 = sp1_xy(u, v, H4)
+    n4 = 1.0 / math.sqrt(x4 * x4 + y4 * y4)
+    c4, s4 = x4 * n4, y4 * n4
+    # alignment: H5 . R47 H7 = (rot(H4, q4) H5) . (R03^T z7) must equal H5 . rot(H6, q6) H7
+    z7_3 = v3.rot_v(H3, c3, -s3, v3.mtv(R2, v3.rot_v(H1, c1, -s1, z7)))
+    return rad_v - rad_u, v3.dot(v3.rot_v(H4, c4, s4, H5), z7_3) - d6, c3, s3, c4, s4
+
+
+@numba.njit(**_JIT, fastmath=True)
+def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
+    """Residuals on the whole (q2, q6) grid for both SP4 branches into r (2, n2, n6, 3):
+    (reach, alignment, 1.0 beyond SP4's fold else 0.0). The loop over q6 is innermost so that
+    everything that depends on q2 alone is hoisted out of it."""
+    H, O = arm_H(arm), arm_O(arm)
+    R2g, X13g, A3g, lam7, u_g, rad_u, d6 = grid_R2(grid), grid_X13(grid), grid_axis3(grid), grid_lam7(grid), \
+        grid_u(grid), grid_rad_u(grid), grid_d6(grid)
+    z7, o7, e_ce, n_sew = pose_z7(pose), pose_o7(pose), pose_e_ce(pose), pose_n_sew(pose)
+    H1 = v3.row(H, 0)
+    O0 = v3.row(O, 0)
+    n2, n6 = R2g.shape[0], lam7.shape[0]
+    for i in range(n2):
+        R2 = v3.mat_row(R2g, i)
+        X13 = v3.row(X13g, i)
+        axis3 = v3.row(A3g, i)
+        for j in range(n6):
+            X57 = v3.axpy(lam7[j], z7, o7)
+            h = _elbow_axis(n_sew, e_ce, X13, X57)
+            ca, sa, cb, sb, fold = sp4_cs(h, axis3, H1, 0.0)
+            g0 = v3.sub(X57, O0)
+            u = v3.row(u_g, j)
+            ra = _after_q1(H, O, R2, ca, sa, h, g0, z7, u, rad_u[j], d6[j])
+            rb = _after_q1(H, O, R2, cb, sb, h, g0, z7, u, rad_u[j], d6[j])
+            f = 1.0 if fold else 0.0
+            r[0, i, j, 0], r[0, i, j, 1], r[0, i, j, 2] = ra[0], ra[1], f
+            r[1, i, j, 0], r[1, i, j, 1], r[1, i, j, 2] = rb[0], rb[1], f
+
+
+@numba.njit(**_JIT, fastmath=True)
+def point(arm, pose, R2, X13, R6, lam7, lam5, branch, q_out):  # type: ignore[no-untyped-def]
+    """The chain at one (q2, q6) node (given as rot(H2, q2), X13, rot(H6, q6), lam7, lam5) and SP4 branch.
+
+    Returns (reach, alignment, beyond SP4's fold); with a non-empty q_out also writes q1, q3, q4, q5, q7
+    into it (q2 and q6 are the caller's).
+    """
+    H, O = arm_H(arm), arm_O(arm)
+    H1, H5, H7 = v3.row(H, 0), v3.row(H, 4), v3.row(H, 6)
+    z7, o7 = pose_z7(pose), pose_o7(pose)
+    X57 = v3.axpy(lam7, z7, o7)
+    h = _elbow_axis(pose_n_sew(pose), pose_e_ce(pose), X13, X57)
+    ca, sa, cb, sb, fold = sp4_cs(h, v3.mv(R2, v3.row(H, 2)), H1, 0.0)
+    c1, s1 = (ca, sa) if branch == 0 else (cb, sb)
+    u = v3.axpy(lam5, H5, v3.sub(v3.row(O, 4), v3.row(O, 3)))
+    u_ax = v3.dot(u, v3.row(H, 3))
+    rad_u = math.sqrt(max(0.0, v3.dot(u, u) - u_ax * u_ax))
+    R6h7 = v3.mv(R6, H7)
+    r0, r1, c3, s3, c4, s4 = _after_q1(H, O, R2, c1, s1, h, v3.sub(X57, v3.row(O, 0)), z7, u, rad_u,
+                                       v3.dot(H5, R6h7))
+    if q_out.shape[0] > 0:
+        R07 = pose_R07(pose)
+        R03 = v3.mm(v3.mm(v3.rot_cs(H1, c1, s1), R2), v3.rot_cs(v3.row(H, 2), c3, s3))
+        R47 = v3.mtm(v3.mm(R03, v3.rot_cs(v3.row(H, 3), c4, s4)), R07)
+        q_out[0] = math.atan2(s1, c1)
+        q_out[2] = math.atan2(s3, c3)
+        q_out[3] = math.atan2(s4, c4)
+        x5, y5 = sp1_xy(R6h7, v3.mv(R47, H7), H5)  # q5 by SP1
+        q_out[4] = math.atan2(y5, x5)
+        x7, y7 = sp1_xy(v3.mtv(R6, H5), v3.mtv(R47, H5), H7)  # q7 by SP1
+        q_out[6] = -math.atan2(y7, x7)
+    return r0, r1, fold
+
+
+# ------------------------------------------------------------------ packed arrays
+# arm: H (21), O (21), flange R (9), flange p (3), S (3), W0 (3), e_r (3), lower (7), upper (7)
+ARM_SIZE = 77
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_H(a):  # type: ignore[no-untyped-def]
+    return a[0:21].reshape(7, 3)
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_O(a):  # type: ignore[no-untyped-def]
+    return a[21:42].reshape(7, 3)
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_FR(a):  # type: ignore[no-untyped-def]
+    return a[42:51].reshape(3, 3)
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_Fp(a):  # type: ignore[no-untyped-def]
+    return a[51:54]
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_S(a):  # type: ignore[no-untyped-def]
+    return a[54:57]
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_W0(a):  # type: ignore[no-untyped-def]
+    return a[57:60]
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_er(a):  # type: ignore[no-untyped-def]
+    return a[60:63]
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_lower(a):  # type: ignore[no-untyped-def]
+    return a[63:70]
+
+
+@numba.njit(**_JIT, inline="always")
+def arm_upper(a):  # type: ignore[no-untyped-def]
+    return a[70:77]
+
+
+def pack_arm(H, O, FR, Fp, S, W0, e_r, lower, upper) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """The chain data the kernels need, as one contiguous float array (see the arm_* accessors)."""
+    out = np.concatenate([np.ravel(x) for x in (H, O, FR, Fp, S, W0, e_r, lower, upper)]).astype(np.float64)
+    assert out.shape == (ARM_SIZE,)
+    return out
+
+
+# grid: (n2, 16) rows [q2, R2 (9), X13 (3), axis3 (3)] and (n6, 17) rows [q6, R6 (9), lam7, lam5, u (3), rad_u, d6]
+@numba.njit(**_JIT, inline="always")
+def grid_R2(g):  # type: ignore[no-untyped-def]
+    return g[0][:, 1:10]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_X13(g):  # type: ignore[no-untyped-def]
+    return g[0][:, 10:13]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_axis3(g):  # type: ignore[no-untyped-def]
+    return g[0][:, 13:16]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_lam7(g):  # type: ignore[no-untyped-def]
+    return g[1][:, 10]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_u(g):  # type: ignore[no-untyped-def]
+    return g[1][:, 12:15]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_rad_u(g):  # type: ignore[no-untyped-def]
+    return g[1][:, 15]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_d6(g):  # type: ignore[no-untyped-def]
+    return g[1][:, 16]
+
+
+@numba.njit(**_JIT)
+def pack_grid(arm, q2, q6):  # type: ignore[no-untyped-def]
+    """Target-independent data of the search grid over q2 (n2,) and q6 (n6,): see the grid_* accessors."""
+    H, O = arm_H(arm), arm_O(arm)
+    a = np.empty((q2.shape[0], 16))
+    for i in range(q2.shape[0]):
+        R2, X13 = shoulder_node(H, O, q2[i])
+        a[i, 0] = q2[i]
+        a[i, 1:10] = R2
+        a[i, 10:13] = X13
+        a[i, 13:16] = v3.mv(R2, v3.row(H, 2))
+    b = np.empty((q6.shape[0], 17))
+    for j in range(q6.shape[0]):
+        R6, lam7, lam5 = wrist_node(H, O, q6[j])
+        u = v3.axpy(lam5, v3.row(H, 4), v3.sub(v3.row(O, 4), v3.row(O, 3)))
+        u_ax = v3.dot(u, v3.row(H, 3))
+        b[j, 0] = q6[j]
+        b[j, 1:10] = R6
+        b[j, 10] = lam7
+        b[j, 11] = lam5
+        b[j, 12:15] = u
+        b[j, 15] = math.sqrt(max(0.0, v3.dot(u, u) - u_ax * u_ax))
+        b[j, 16] = v3.dot(v3.row(H, 4), v3.mv(R6, v3.row(H, 6)))
+    return a, b
+
+
+# pose: T (16), R07 (9), o7 (3), z7 (3), e_ce (3), n_sew (3), psi (1)
+@numba.njit(**_JIT, inline="always")
+def pose_T(p):  # type: ignore[no-untyped-def]
+    return p[0:16].reshape(4, 4)
+
+
+@numba.njit(**_JIT, inline="always")
+def pose_R07(p):  # type: ignore[no-untyped-def]
+    return (p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23], p[24])
+
+
+@numba.njit(**_JIT, inline="always")
+def pose_o7(p):  # type: ignore[no-untyped-def]
+    return (p[25], p[26], p[27])
+
+
+@numba.njit(**_JIT, inline="always")
+def pose_z7(p):  # type: ignore[no-untyped-def]
+    return (p[28], p[29], p[30])
+
+
+@numba.njit(**_JIT, inline="always")
+def pose_e_ce(p):  # type: ignore[no-untyped-def]
+    return (p[31], p[32], p[33])
+
+
+@numba.njit(**_JIT, inline="always")
+def pose_n_sew(p):  # type: ignore[no-untyped-def]
+    return (p[34], p[35], p[36])
+
+
+POSE_SIZE = 38
+
+
+@numba.njit(**_JIT)
+def prepare_pose(arm, T, psi, pose):  # type: ignore[no-untyped-def]
+    """Fill pose (POSE_SIZE,) for flange target T (4, 4) and arm angle psi. Returns the shoulder-wrist
+    distance (m) and False when the shoulder-wrist line is parallel to the arm-angle reference (the
+    arm angle is undefined there)."""
+    H, O = arm_H(arm), arm_O(arm)
+    FR, Fp = arm_FR(arm), arm_Fp(arm)
+    for a in range(4):
+        for b in range(4):
+            pose[4 * a + b] = T[a, b]
+    R07 = v3.mm(v3.mat(T), v3.tr(v3.mat(FR)))
+    o7 = v3.add(v3.vec(T[:3, 3]), v3.mv(R07, v3.sub(v3.row(O, 6), v3.vec(Fp))))
+    z7 = v3.mv(R07, v3.row(H, 6))
+    W = v3.add(o7, v3.mv(R07, v3.sub(v3.vec(arm_W0(arm)), v3.row(O, 6))))
+    dWS = v3.sub(W, v3.vec(arm_S(arm)))
+    reach = math.sqrt(v3.dot(dWS, dWS))
+    e_sw = v3.scale(1.0 / reach, dWS)
+    c = v3.cross(e_sw, v3.vec(arm_er(arm)))
+    cn = math.sqrt(v3.dot(c, c))
+    if cn < 1e-12:
+        return reach, False
+    c = v3.scale(1.0 / cn, c)
+    d = v3.cross(e_sw, c)
+    # psi = atan2(-d.h, -c.h): the in-plane direction with that angle is -(cos psi c + sin psi d)
+    e_ce = v3.scale(-1.0, v3.axpy(math.cos(psi), c, v3.scale(math.sin(psi), d)))
+    n_sew = v3.cross(e_sw, e_ce)
+    pose[16:25] = R07
+    pose[25:28] = o7
+    pose[28:31] = z7
+    pose[31:34] = e_ce
+    pose[34:37] = n_sew
+    pose[37] = psi
+    return reach, True
+
+
+@numba.njit(**_JIT)
+def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-untyped-def]
+    """Seeds from grid cells where both residuals vanish somewhere in the cell.
+
+    A cell is a candidate when, for each residual, its four corners take both signs, or when the
+    smallest corner magnitude is below ``near`` times the corner spread: a dip that may hide two close
+    roots. Cells that straddle SP4's fold use the looser ``near_fold``: there the residuals behave like
+    a square root of the distance to the fold, and a root can hide in the sliver next to it.
+    Each candidate is searched on a (sub+1) x (sub+1) sub-grid; the best point there seeds Newton.
+    Returns (seeds (K, 5, 7), cells (K, 4)): the sub-grid's best point and then the cell's four
+    corners, and the cell's bounds (q2_lo, q2_hi, q6_lo, q6_hi).
+    """
+    H, O = arm_H(arm), arm_O(arm)
+    G2, G6 = grid[0], grid[1]
+    n2, n6 = r.shape[1], r.shape[2]
+    cap = (n2 - 1) * (n6 - 1) * 2
+    seeds = np.empty((cap, 5, 7))
+    cells = np.empty((cap, 4))
+    scores = np.empty(4)
+    no_q = np.empty(0)
+    sub_R2 = np.empty((sub + 1, 9))
+    sub_X13 = np.empty((sub + 1, 3))
+    sub_R6 = np.empty((sub + 1, 9))
+    sub_l = np.empty((sub + 1, 2))
+    sub_q2 = np.empty(sub + 1)
+    sub_q6 = np.empty(sub + 1)
+    count = 0
+    for i in range(n2 - 1):
+        for j in range(n6 - 1):
+            for b in range(2):
+                folds = r[b, i, j, 2] + r[b, i + 1, j, 2] + r[b, i, j + 1, 2] + r[b, i + 1, j + 1, 2]
+                tol = near_fold if 0.0 < folds < 4.0 else near
+                ok = True
+                for c in range(2):
+                    lo = 1e300
+                    hi = -1e300
+                    small = 1e300
+                    for di in range(2):
+                        for dj in range(2):
+                            x = r[b, i + di, j + dj, c]
+                            lo = min(lo, x)
+                            hi = max(hi, x)
+                            small = min(small, abs(x))
+                    if not (lo <= 0.0 <= hi or small < tol * (hi - lo)):
+                        ok = False
+                        break
+                if not ok:
+                    continue
+                # the sub-grid's nodes, then its best non-fold point
+                q2a, q2b, q6a, q6b = G2[i, 0], G2[i + 1, 0], G6[j, 0], G6[j + 1, 0]
+                for s in range(sub + 1):
+                    sub_q2[s] = q2a + (q2b - q2a) * s / sub
+                    sub_q6[s] = q6a + (q6b - q6a) * s / sub
+                    if abs(sub_q2[s]) >= 1e-4:  # axes 1 and 3 collinear at 0: no meeting point
+                        R2, X13 = shoulder_node(H, O, sub_q2[s])
+                        sub_R2[s] = R2
+                        sub_X13[s] = X13
+                    if abs(sub_q6[s]) >= 1e-4:
+                        R6, l7, l5 = wrist_node(H, O, sub_q6[s])
+                        sub_R6[s] = R6
+                        sub_l[s, 0], sub_l[s, 1] = l7, l5
+                best = 1e300
+                bi, bj = -1, -1
+                for si in range(sub + 1):
+                    if abs(sub_q2[si]) < 1e-4:
+                        continue
+                    for sj in range(sub + 1):
+                        if abs(sub_q6[sj]) < 1e-4:
+                            continue
+                        r0, r1, fold = point(arm, pose, v3.mat_row(sub_R2, si), v3.row(sub_X13, si),
+                                             v3.mat_row(sub_R6, sj), sub_l[sj, 0], sub_l[sj, 1], b, no_q)
+                        score = abs(r0) * 100.0 + abs(r1)
+                        if not fold and score < best:
+                            best = score
+                            bi, bj = si, sj
+                q = seeds[count, 0]
+                if bi >= 0:
+                    point(arm, pose, v3.mat_row(sub_R2, bi), v3.row(sub_X13, bi), v3.mat_row(sub_R6, bj),
+                          sub_l[bj, 0], sub_l[bj, 1], b, q)
+                    q[1], q[5] = sub_q2[bi], sub_q6[bj]
+                else:
+                    point(arm, pose, v3.mat_row(G2[:, 1:10], i), v3.row(G2[:, 10:13], i), v3.mat_row(G6[:, 1:10], j),
+                          G6[j, 10], G6[j, 11], b, q)
+                    q[1], q[5] = q2a, q6a
+                for corner in range(4):
+                    di, dj = corner // 2, corner % 2
+                    scores[corner] = abs(r[b, i + di, j + dj, 0]) * 100.0 + abs(r[b, i + di, j + dj, 1])
+                order = np.argsort(scores)
+                for rank in range(4):
+                    di, dj = order[rank] // 2, order[rank] % 2
+                    q = seeds[count, 1 + rank]
+                    point(arm, pose, v3.mat_row(G2[:, 1:10], i + di), v3.row(G2[:, 10:13], i + di),
+                          v3.mat_row(G6[:, 1:10], j + dj), G6[j + dj, 10], G6[j + dj, 11], b, q)
+                    q[1] = G2[i + di, 0]
+                    q[5] = G6[j + dj, 0]
+                cells[count, 0] = q2a
+                cells[count, 1] = q2b
+                cells[count, 2] = q6a
+                cells[count, 3] = q6b
+                count += 1
+    return seeds[:count], cells[:count]
+
+
+@numba.njit(**_JIT, inline="always")
+def _wrap(x):  # type: ignore[no-untyped-def]
+    return (x + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@numba.njit(**_JIT)
+def first_of_duplicates(q, tol):  # type: ignore[no-untyped-def]
+    """Indices of the rows of q (n, 7), angles wrapped to [-pi, pi), that repeat no earlier kept row
+    (difference below tol in every joint, modulo 2 pi)."""
+    n = q.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        duplicate = False
+        for k in range(count):
+            row = keep[k]
+            same = True
+            for j in range(7):
+                d = abs(q[i, j] - q[row, j])
+                if min(d, 2 * math.pi - d) > tol:
+                    same = False
+                    break
+            if same:
+                duplicate = True
+                break
+        if not duplicate:
+            keep[count] = i
+            count += 1
+    return keep[:count].copy()
+
+
+@numba.njit(**_JIT)
+def _polish_arm(arm, pose, seeds, max_iter):  # type: ignore[no-untyped-def]
+    return _chain.polish(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm),
+                         pose_T(pose), pose[37], seeds, max_iter)
+
+
+@numba.njit(**_JIT)
+def _converged_distinct(q, err, tol):  # type: ignore[no-untyped-def]
+    """The rows with err < tol, wrapped to [-pi, pi), without duplicates (1e-6 per joint)."""
+    ok = np.nonzero(err < tol)[0]
+    qw = np.empty((ok.shape[0], 7))
+    for n in range(ok.shape[0]):
+        for j in range(7):
+            qw[n, j] = _wrap(q[ok[n], j])
+    first = first_of_duplicates(qw, 1e-6)
+    return qw[first].copy(), err[ok][first].copy()
+
+
+@numba.njit(**_JIT)
+def _sigmas(arm, pose, q):  # type: ignore[no-untyped-def]
+    """Smallest singular value of the augmented Jacobian at each row of q, and its right singular vector."""
+    J = _chain.augmented_jacobians(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm),
+                                   arm_er(arm), pose_T(pose), pose[37], q)
+    sigma = np.empty(q.shape[0])
+    null = np.empty((q.shape[0], 7))
+    for k in range(q.shape[0]):
+        _, s, vt = np.linalg.svd(J[k])
+        sigma[k] = s[6]
+        null[k] = vt[6]
+    return sigma, null
+
+
+@numba.njit(**_JIT)
+def _row_less(a, b):  # type: ignore[no-untyped-def]
+    for j in range(7):
+        if a[j] != b[j]:
+            return a[j] < b[j]
+    return False
+
+
+@numba.njit(**_JIT)
+def _select(arm, q, err, sigma):  # type: ignore[no-untyped-def]
+    """Distinct roots in, with the +-2 pi turns of the joints whose range exceeds a turn; those inside
+    the limits out, sorted lexicographically by joint."""
+    lower, upper = arm_lower(arm), arm_upper(arm)
+    long = np.nonzero(upper - lower > 2 * math.pi - 1e-9)[0]
+    variants = 3 ** long.shape[0]
+    out_q = np.empty((q.shape[0] * variants, 7))
+    out_e = np.empty(q.shape[0] * variants)
+    out_s = np.empty(q.shape[0] * variants)
+    m = 0
+    for k in range(q.shape[0]):
+        for v in range(variants):
+            code = v
+            inside = True
+            for j in range(7):
+                out_q[m, j] = q[k, j]
+            for t in range(long.shape[0]):
+                out_q[m, long[t]] += 2 * math.pi * ((code % 3) - 1)
+                code //= 3
+            for j in range(7):
+                if not (lower[j] - 1e-9 <= out_q[m, j] <= upper[j] + 1e-9):
+                    inside = False
+            if inside:
+                out_e[m] = err[k]
+                out_s[m] = sigma[k]
+                m += 1
+    order = np.arange(m)
+    for a in range(1, m):  # insertion sort: a few rows
+        x = order[a]
+        b = a - 1
+        while b >= 0 and _row_less(out_q[x], out_q[order[b]]):
+            order[b + 1] = order[b]
+            b -= 1
+        order[b + 1] = x
+    return out_q[order].copy(), out_e[order].copy(), out_s[order].copy()
+
+
+@numba.njit(**_JIT)
+def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma, tol):  # type: ignore[no-untyped-def]
+    """Every solution within the limits of one prepared pose: (q (k, 7), residual (k,), sigma_min (k,)).
+
+    The grid (r: scratch (2, n2, n6, 3)), the candidate cells' seeds, Newton from each; seeds that
+    converge far outside their cell found another root, so the cell's corners are polished too;
+    near-singular roots get a search for a close partner along the augmented null direction; then the
+    turns of the long-range joints and the limits.
+    """
+    grid_residuals(arm, grid, pose, r)
+    seeds, cells = grid_seeds(arm, grid, pose, r, near, near_fold, sub)
+    K = seeds.shape[0]
+    if K == 0:
+        return np.empty((0, 7)), np.empty(0), np.empty(0)
+    first = np.empty((K, 7))
+    for k in range(K):
+        first[k] = seeds[k, 0]
+    q, err = _polish_arm(arm, pose, first, newton_iters)
+    esc = np.zeros(K, dtype=np.bool_)
+    for k in range(K):
+        w2, w6 = cells[k, 1] - cells[k, 0], cells[k, 3] - cells[k, 2]
+        esc[k] = err[k] < tol and (q[k, 1] < cells[k, 0] - w2 or q[k, 1] > cells[k, 1] + w2
+                                   or q[k, 5] < cells[k, 2] - w6 or q[k, 5] > cells[k, 3] + w6)
+    n_esc = int(esc.sum())
+    if n_esc:
+        more = np.empty((4 * n_esc, 7))
+        m = 0
+        for k in range(K):
+            if esc[k]:
+                for c in range(4):
+                    more[m] = seeds[k, 1 + c]
+                    m += 1
+        q2, err2 = _polish_arm(arm, pose, more, newton_iters)
+        q = np.vstack((q, q2))
+        err = np.concatenate((err, err2))
+    q, err = _converged_distinct(q, err, tol)
+    sigma, null = _sigmas(arm, pose, q)
+    n_part = int((sigma < partner_sigma).sum())
+    if n_part:
+        steps = np.array([-0.3, -0.1, -0.03, 0.03, 0.1, 0.3])
+        part = np.empty((6 * n_part, 7))
+        m = 0
+        for k in range(q.shape[0]):
+            if sigma[k] < partner_sigma:
+                for s in range(6):
+                    part[m] = q[k] + steps[s] * null[k]
+                    m += 1
+        q2, err2 = _polish_arm(arm, pose, part, newton_iters)
+        q, err = _converged_distinct(np.vstack((q, q2)), np.concatenate((err, err2)), tol)
+        sigma, null = _sigmas(arm, pose, q)
+    return _select(arm, q, err, sigma)
+
+
+@numba.njit(**_JIT)
+def solve_batch(arm, grid, poses, near, near_fold, sub, newton_iters, partner_sigma, tol):  # type: ignore[no-untyped-def]
+    """solve() for each prepared pose (N, POSE_SIZE): (q (M, 7), residual (M,), sigma (M,), counts (N,))."""
+    N = poses.shape[0]
+    r = np.empty((2, grid[0].shape[0], grid[1].shape[0], 3))
+    qs = []
+    es = []
+    ss = []
+    counts = np.empty(N, dtype=np.int64)
+    total = 0
+    for n in range(N):
+        q, e, s = solve(arm, grid, poses[n], r, near, near_fold, sub, newton_iters, partner_sigma, tol)
+        qs.append(q)
+        es.append(e)
+        ss.append(s)
+        counts[n] = q.shape[0]
+        total += q.shape[0]
+    q_all = np.empty((total, 7))
+    e_all = np.empty(total)
+    s_all = np.empty(total)
+    m = 0
+    for n in range(N):
+        k = counts[n]
+        q_all[m:m + k] = qs[n]
+        e_all[m:m + k] = es[n]
+        s_all[m:m + k] = ss[n]
+        m += k
+    return q_all, e_all, s_all, counts
