@@ -181,3 +181,42 @@ def nearest(arm, T, offset, q_seed, psi, hold, max_iter, max_step, max_jump, tol
             if not (lower[j] - 1e-9 <= q[j] <= upper[j] + 1e-9):
                 return OUTSIDE_LIMITS, err, iters, j
     return OK, err, iters, -1
+
+
+@numba.njit(**_JIT)
+def track_arm_angle(arm, Tf, psis, q0, k0, step, count, max_jump, tol, out):  # type: ignore[no-untyped-def]
+    """Continue the solution q0 at arm angle psis[k0] to psis[k0 + step], psis[k0 + 2 step], ... (indices
+    modulo len(psis)), at most ``count`` steps: Newton on the augmented system from the previous
+    sample, accepted when it converges inside the limits and no joint moves more than max_jump.
+    Writes the samples into out (count, 7); returns how many were accepted (the branch ends at a
+    fold of the arm angle, a joint limit or a singularity)."""
+    H, O, FR, Fp, S, W0, er = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm)
+    lower, upper = arm_lower(arm), arm_upper(arm)
+    A = np.empty((7, 7))
+    F = np.empty(7)
+    dq = np.empty(7)
+    zs = np.empty((7, 3))
+    os = np.empty((7, 3))
+    n = psis.shape[0]
+    q = q0.copy()
+    prev = q0.copy()
+    for s in range(count):
+        k = (k0 + (s + 1) * step) % n
+        err = _chain.newton(H, O, FR, Fp, S, W0, er, Tf, psis[k], q, 10, True, A, F, dq, zs, os)
+        if not err < tol or not _inside(q, lower, upper):
+            return s
+        for j in range(7):
+            if abs(q[j] - prev[j]) > max_jump:
+                return s
+        out[s] = q
+        prev[:] = q
+    return count
+
+
+@numba.njit(**_JIT)
+def rigid_batch(T, tol):  # type: ignore[no-untyped-def]
+    """rigid() for each of T (N, 4, 4)."""
+    out = np.empty(T.shape[0], dtype=np.bool_)
+    for n in range(T.shape[0]):
+        out[n] = rigid(T[n], tol)
+    return out

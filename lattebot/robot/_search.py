@@ -626,3 +626,15 @@ def solve_batch(arm, grid, poses, near, near_fold, sub, newton_iters, partner_si
         s_all[m:m + k] = ss[n]
         m += k
     return q_all, e_all, s_all, counts
+
+
+@numba.njit(**_JIT)
+def prepare_poses(arm, T, psi, poses):  # type: ignore[no-untyped-def]
+    """prepare_pose for each of T (N, 4, 4), psi (N,) into poses (N, POSE_SIZE). Returns (reach (N,),
+    defined (N,))."""
+    N = T.shape[0]
+    reach = np.empty(N)
+    defined = np.empty(N, dtype=np.bool_)
+    for n in range(N):
+        reach[n], defined[n] = prepare_pose(arm, T[n], psi[n], poses[n])
+    return reach, defined

@@ -28,6 +28,7 @@ from lattebot.errors import ConvergenceError, InputError, JointLimitError, NotRi
 from lattebot.robot import _local, _search
 from lattebot.robot.geometry import check_rigid
 from lattebot.robot.kinematics import Arm
+from lattebot.robot.self_motion import SelfMotion, self_motion
 
 #: Grid over (q2, q6) for the complete IK. Chosen by the completeness benchmark (docs/ik-design.md).
 GRID_Q2 = 40
@@ -133,15 +134,60 @@ class IKArm(Arm):
                                       NEWTON_ITERS, PARTNER_SIGMA, RESIDUAL_TOL)
         return IKSolutions(q, err, sigma, sigma < SINGULAR_SIGMA)
 
-    def ik(self, T: np.ndarray, psi: float, frame: str = "flange") -> np.ndarray:
+    def ik(self, T: np.ndarray, psi: float | np.ndarray, frame: str = "flange") -> np.ndarray | list[np.ndarray]:
         """Every configuration within the joint limits with fk(q, frame) == T and sew_angle(q) == psi.
 
         T: (4, 4) pose in yumi_body (metres). psi: ABB arm angle (radians). Returns (k, 7) in chain
         order, each polished to residual < 1e-10; (0, 7) when (T, psi) has no solution in the limits.
+        Batched: T (N, 4, 4) and psi (N,) give a list of N such arrays, solved in one compiled call.
         Raises :class:`UnreachableError` (with the distance) when T is beyond the arm's reach and
         :class:`InputError` for a malformed T or psi.
         """
+        if isinstance(T, np.ndarray) and T.ndim == 3:
+            return [s.q for s in self.ik_solutions_batch(T, psi, frame)]
         return self.ik_solutions(T, psi, frame).q
+
+    def ik_solutions_batch(self, T: np.ndarray, psi: np.ndarray, frame: str = "flange") -> list[IKSolutions]:
+        """:meth:`ik_solutions` for N poses T (N, 4, 4) and arm angles psi (N,) (or one psi for all)."""
+        try:
+            T = np.asarray(T, dtype=np.float64)
+            psi = np.broadcast_to(np.asarray(psi, dtype=np.float64), T.shape[:1]).copy()
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"poses must be an (N, 4, 4) array and psi N arm angles (radians): {exc}") from exc
+        if T.ndim != 3 or T.shape[1:] != (4, 4):
+            raise InputError(f"poses must have shape (N, 4, 4), got {T.shape}")
+        if not np.all(np.isfinite(psi)):
+            raise InputError("arm angle psi must be finite (radians)")
+        bad = np.nonzero(~_local.rigid_batch(np.ascontiguousarray(T), 1e-6))[0]
+        if len(bad):
+            try:
+                check_rigid(T[bad[0]])
+            except InputError as exc:
+                raise type(exc)(f"pose {bad[0]}: {exc}") from None
+        Tf = np.ascontiguousarray(T @ self._flange_offset[frame] if frame in self._flange_offset
+                                  else np.array([self._flange_target(t, frame) for t in T]))
+        poses = np.empty((len(T), _search.POSE_SIZE))
+        reach, defined = _search.prepare_poses(self._pack, Tf, psi, poses)
+        far = np.nonzero(reach > self.max_reach + 1e-9)[0]
+        if len(far):
+            out = float(reach[far[0]] - self.max_reach)
+            raise UnreachableError(f"pose {far[0]} (and {len(far) - 1} more) is out of reach of the {self.side} arm "
+                                   f"by {out * 1000:.1f} mm", distance=out)
+        if not np.all(defined):
+            raise InputError(f"pose {int(np.argmin(defined))}: the shoulder-wrist line is parallel to the arm-angle "
+                             "reference: arm angle undefined")
+        q, err, sigma, counts = _search.solve_batch(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD, SUBGRID,
+                                                    NEWTON_ITERS, PARTNER_SIGMA, RESIDUAL_TOL)
+        ends = np.cumsum(counts)
+        return [IKSolutions(q[e - c:e], err[e - c:e], sigma[e - c:e], sigma[e - c:e] < SINGULAR_SIGMA)
+                for c, e in zip(counts, ends)]
+
+    def ik_self_motion(self, T: np.ndarray, n: int = 64, frame: str = "flange", full_every: int = 8) -> SelfMotion:
+        """The self-motion of pose T (4x4, yumi_body): solutions at n arm angles over the whole circle,
+        each tagged with its arm angle and branch, continuous along each branch. See
+        :func:`lattebot.robot.self_motion.self_motion` (``full_every``: a complete solve at every
+        full_every-th arm angle, continuation in between)."""
+        return self_motion(self, T, n, frame, full_every)
 
     # ------------------------------------------------------------------ local IK
     def ik_nearest(self, T: np.ndarray, q_seed: np.ndarray, frame: str = "flange", psi: float | None = None,
