@@ -45,19 +45,46 @@ MATCH_TOL = 1e-6
 RTB_TIGHT_TOL = 5e-21
 
 
-def run_ours(side: str, model: str, n: int, seed: int) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
-    """Completeness and timing of our ik on n random in-limit samples. Returns (figures, q, T)."""
+EDGE = 0.01
+CATEGORIES = ("uniform", "q2 near 0", "q6 near 0", "near a limit")
+
+
+def edge_q(arm: Any, n: int, rng: np.random.Generator, kind: str) -> np.ndarray:
+    """n in-limit configurations drawn uniformly, then one coordinate moved within EDGE rad of the
+    wrist or shoulder singularity (q2 = 0, q6 = 0) or of a random joint's limit."""
+    q = sample_q(arm, n, rng)
+    if kind == "q2 near 0":
+        q[:, 1] = rng.uniform(-EDGE, EDGE, n)
+    elif kind == "q6 near 0":
+        q[:, 5] = rng.uniform(-EDGE, EDGE, n)
+    elif kind == "near a limit":
+        j = rng.integers(0, 7, n)
+        low = rng.random(n) < 0.5
+        d = rng.uniform(0.0, EDGE, n)
+        q[np.arange(n), j] = np.where(low, arm.lower[j] + d, arm.upper[j] - d)
+    return q
+
+
+def run_ours(side: str, model: str, n: int, seed: int, n_edge: int = 0) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
+    """Completeness and timing of our ik on n random in-limit samples, plus n_edge per edge category
+    (q2 near 0, q6 near 0, near a joint limit). Returns (figures, q, T) of the uniform samples."""
     from lattebot.errors import LattebotError
     from lattebot.robot import yumi
 
     arm = yumi.arm(side, model=model)
     rng = np.random.default_rng([seed, 0 if side == "right" else 1])
     q = sample_q(arm, n, rng)
+    cat = np.zeros(n, dtype=int)
+    if n_edge:
+        q = np.vstack([q] + [edge_q(arm, n_edge, rng, kind) for kind in CATEGORIES[1:]])
+        cat = np.concatenate([cat] + [np.full(n_edge, c) for c in range(1, len(CATEGORIES))])
+    n_total = len(q)
     T = arm.fk(q)
     psi = arm.sew_angle(q)
     for i in range(min(5, n)):  # warm-up (lazy set-up such as max_reach, numba caches)
         arm.ik_solutions(T[i], psi[i])
 
+    n_uniform, n = n, n_total
     times = np.empty(n)
     n_sol = np.zeros(n, dtype=int)
     found = np.zeros(n, bool)
@@ -98,8 +125,24 @@ def run_ours(side: str, model: str, n: int, seed: int) -> tuple[dict[str, Any], 
         if i % 50 == 0 or i == n - 1:
             bar.set_postfix(found=f"{found[: i + 1].mean():.4f}", med_ms=f"{np.median(times[: i + 1]) * 1e3:.2f}")
     bar.close()
+    # batched: the first (up to) 1000 uniform poses in one call, against the same poses one call each
+    m = min(1000, n_uniform)
+    arm.ik(T[:2], psi[:2])
+    best_batch = min(_timed(lambda: arm.ik(T[:m], psi[:m])) for _ in range(3))
+    per_call = float(times[:m].sum())
+    by_cat = {}
+    for c, name in enumerate(CATEGORIES):
+        sel = cat == c
+        if sel.any():
+            by_cat[name] = {"samples": int(sel.sum()), "found_fraction": float(found[sel].mean()),
+                            "missed": int(np.sum(~found[sel])), "time": stats_us(times[sel])}
+    found, found_exact, times, n_sol = found[cat == 0], found_exact[cat == 0], times[cat == 0], n_sol[cat == 0]
+    n = n_uniform
     hist = Counter(n_sol.tolist())
     figures = {
+        "categories": by_cat,
+        "batch": {"poses": m, "batched_s": best_batch, "per_call_s": per_call,
+                  "throughput_ratio": per_call / best_batch},
         "arm": side,
         "model": model,
         "samples": n,
@@ -121,6 +164,12 @@ def run_ours(side: str, model: str, n: int, seed: int) -> tuple[dict[str, Any], 
         "misses": misses[:100],
     }
     return figures, q, T
+
+
+def _timed(fn: Any) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def run_peer(side: str, q: np.ndarray, T: np.ndarray, n_peer: int) -> dict[str, Any] | None:
@@ -186,6 +235,9 @@ def main() -> None:
     ap.add_argument("--peer-samples", type=int, default=None,
                     help="poses given to ik_LM per arm (default: all samples)")
     ap.add_argument("--no-peer", action="store_true", help="skip roboticstoolbox ik_LM")
+    ap.add_argument("--edge", type=int, default=0,
+                    help="extra samples per edge category: q2 within 0.01 rad of 0, q6 within 0.01 of 0, a joint "
+                         "within 0.01 of a limit (default 0)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="JSON path (default benchmarks/results/ik.json)")
     args = ap.parse_args()
@@ -193,7 +245,7 @@ def main() -> None:
 
     arms, peers = [], {}
     for side in args.arms:
-        figures, q, T = run_ours(side, args.model, n, args.seed)
+        figures, q, T = run_ours(side, args.model, n, args.seed, args.edge)
         arms.append(figures)
         if not args.no_peer:
             peers[side] = run_peer(side, q, T, args.peer_samples or n)
@@ -214,6 +266,13 @@ def main() -> None:
     ]
     print(table(rows, ("", *[a["arm"] for a in arms])))
     for a in arms:
+        for name, c in a["categories"].items():
+            print(f"{a['arm']}: {name}: {c['found_fraction'] * 100:.3f} % found of {c['samples']} "
+                  f"({c['missed']} missed), median {c['time']['median_us'] / 1e3:.3f} ms")
+        b = a["batch"]
+        print(f"{a['arm']}: batched ik of {b['poses']} poses in one call {b['batched_s'] * 1e3:.1f} ms, one call each "
+              f"{b['per_call_s'] * 1e3:.1f} ms: throughput x{b['throughput_ratio']:.2f}")
+    for a in arms:
         h = a["solutions_per_pose"]["histogram"]
         print(f"solutions per pose, {a['arm']}: " + ", ".join(f"{k}: {v}" for k, v in h.items()))
 
@@ -221,8 +280,10 @@ def main() -> None:
     for a in arms:
         p = peers.get(a["arm"])
         med = a["time"]["median_us"]
+        per_sol = med / max(a["solutions_per_pose"]["mean"], 1e-9)
         speed_rows.append((a["arm"], "lattebot ik (all solutions)", f"{med / 1e3:.3f}", f"{a['time']['p90_us'] / 1e3:.3f}",
-                           "1.00", f"{a['found_fraction'] * 100:.2f} %", f"{a['solutions_per_pose']['mean']:.2f}"))
+                           "1.00", f"{a['found_fraction'] * 100:.2f} %", f"{a['solutions_per_pose']['mean']:.2f}",
+                           f"{per_sol / 1e3:.3f}", ""))
         if p and "default" in p:
             for name, label in (("default", "rtb ik_LM tol=1e-6"), ("tight", "rtb ik_LM |e|<1e-10")):
                 x = p[name]
@@ -230,11 +291,13 @@ def main() -> None:
                                    f"{x['time']['p90_us'] / 1e3:.3f}", f"{med / x['time']['median_us']:.1f}",
                                    f"{x['success_flag_fraction'] * 100:.1f} % / {x['verified_fraction'] * 100:.1f} % / "
                                    f"{x['accurate_1e-6_fraction'] * 100:.1f} %",
-                                   "1"))
+                                   "1", f"{x['time']['median_us'] / 1e3:.3f}", f"{per_sol / x['time']['median_us']:.2f}"))
+                x["ratio_ours_per_solution_over_peer_median"] = per_sol / x["time"]["median_us"]
                 x["ratio_ours_over_peer_median"] = med / x["time"]["median_us"]
     print("\n== Speed, same poses, same run (ratio = our median / that median) ==")
     print("rtb success: its own flag / verified by FK and limits against its tolerance / accurate to 1e-6 m and rad")
-    print(table(speed_rows, ("arm", "solver", "median ms", "p90 ms", "ours/this", "success", "sol/pose")))
+    print(table(speed_rows, ("arm", "solver", "median ms", "p90 ms", "ours/this", "success", "sol/pose",
+                             "ms per solution", "ours/this per solution")))
     for side, p in peers.items():
         if p and "fk_check_max_abs_diff" in p:
             print(f"peer frame check ({side}): rtb sub-chain yumi_body -> {p['end_link']}, FK vs ours (urdf) "

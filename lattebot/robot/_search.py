@@ -27,6 +27,12 @@ from lattebot.robot.subproblems import sp1_xy, sp4_cs
 
 _JIT = dict(cache=True, error_model="numpy")
 
+#: Newton restarts for a close partner of a near-singular root, along its augmented null direction
+#: (rad). Near q6 = 0 (q2 = 0) two axes are almost collinear, the roots lie along a near-continuum in
+#: (q5, q7) ((q1, q3)), and a partner can sit more than a radian away along it.
+PARTNER_ROUNDS = 3
+PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
+
 
 # ------------------------------------------------------------------ grid nodes (target-independent)
 @numba.njit(**_JIT)
@@ -582,16 +588,23 @@ def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma,
         err = np.concatenate((err, err2))
     q, err = _converged_distinct(q, err, tol)
     sigma, null = _sigmas(arm, pose, q)
-    n_part = int((sigma < partner_sigma).sum())
-    if n_part:
-        steps = np.array([-0.3, -0.1, -0.03, 0.03, 0.1, 0.3])
-        part = np.empty((6 * n_part, 7))
-        m = 0
-        for k in range(q.shape[0]):
+    searched = 0  # roots [0, searched) have had their partner search
+    for _ in range(PARTNER_ROUNDS):  # partners found are searched in turn: a walk along the near-continuum
+        n_part = 0
+        for k in range(searched, q.shape[0]):
             if sigma[k] < partner_sigma:
-                for s in range(6):
+                n_part += 1
+        if n_part == 0:
+            break
+        steps = PARTNER_STEPS
+        part = np.empty((steps.shape[0] * n_part, 7))
+        m = 0
+        for k in range(searched, q.shape[0]):
+            if sigma[k] < partner_sigma:
+                for s in range(steps.shape[0]):
                     part[m] = q[k] + steps[s] * null[k]
                     m += 1
+        searched = q.shape[0]
         q2, err2 = _polish_arm(arm, pose, part, newton_iters)
         q, err = _converged_distinct(np.vstack((q, q2)), np.concatenate((err, err2)), tol)
         sigma, null = _sigmas(arm, pose, q)

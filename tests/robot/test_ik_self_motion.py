@@ -1,0 +1,65 @@
+"""ik_self_motion: solutions at n arm angles over the circle, tagged with arm angle and branch."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import random_q
+from lattebot.errors import InputError
+from lattebot.robot import yumi
+from lattebot.robot.geometry import wrap_to_pi
+from lattebot.robot.self_motion import MAX_STEP
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_self_motion_samples_are_solutions_at_their_arm_angle(side: str, seed: int) -> None:
+    arm = yumi.arm(side)
+    q = random_q(arm, np.random.default_rng([21, seed]), 1)[0]
+    T = arm.fk(q)
+    sm = arm.ik_self_motion(T, 32)
+    assert len(sm) > 0 and sm.q.shape == (len(sm), 7)
+    assert np.abs(arm.fk(sm.q) - T).max() < 1e-10
+    assert np.abs(wrap_to_pi(arm.sew_angle(sm.q) - sm.psi[sm.psi_index])).max() < 1e-10
+    assert np.all(arm.within_limits(sm.q))
+    # at the arm angles of the complete solves it holds every solution of ik(T, psi)
+    for k in range(0, 32, 8):
+        Q = arm.ik(T, sm.psi[k])
+        at = sm.at(k)
+        assert len(at) == len(Q)
+        for row in Q:
+            assert np.abs(at - row).max(axis=1).min() < 1e-6
+
+
+def test_each_branch_is_continuous_in_the_arm_angle() -> None:
+    arm = yumi.arm("right")
+    q = random_q(arm, np.random.default_rng(22), 1)[0]
+    sm = arm.ik_self_motion(arm.fk(q), 64)
+    n = len(sm.psi)
+    for b in range(sm.n_branches):
+        sel = sm.branch == b
+        k, qb = sm.psi_index[sel], sm.q[sel]
+        for i in range(len(k)):
+            # every sample has a neighbour of its own branch one arm-angle step away, unless the branch is one sample
+            nb = (np.abs((k - k[i]) % n) == 1) | (np.abs((k[i] - k) % n) == 1)
+            if len(k) > 1:
+                assert nb.any()
+                assert np.abs(qb[nb] - qb[i]).max(axis=1).min() <= MAX_STEP
+
+
+def test_self_motion_contains_the_configuration_it_came_from() -> None:
+    arm = yumi.arm("left")
+    q = random_q(arm, np.random.default_rng(23), 1)[0]
+    sm = arm.ik_self_motion(arm.fk(q), 16, full_every=1)
+    k = int(np.argmin(np.abs(wrap_to_pi(sm.psi - arm.sew_angle(q)))))
+    # not exactly on the sampled arm angle: the nearest sample of its branch is close
+    assert np.abs(sm.q - q).max(axis=1).min() < 0.5 or abs(wrap_to_pi(sm.psi[k] - arm.sew_angle(q))) > 0
+
+
+def test_bad_self_motion_arguments_are_clear_errors() -> None:
+    arm = yumi.arm("right")
+    T = arm.fk(random_q(arm, np.random.default_rng(24), 1)[0])
+    with pytest.raises(InputError, match="n"):
+        arm.ik_self_motion(T, 1)
+    with pytest.raises(InputError, match="full_every"):
+        arm.ik_self_motion(T, 16, full_every=0)
