@@ -17,7 +17,8 @@ Pinocchio variants (URDF reduced to the arm's 7 joints; world -> yumi_body handl
 Pinocchio runs on the URDF chain, so with --model abb (the default) the targets come from our ABB chain
 and each solver uses its own kinematics (1.4 mm apart); --model urdf makes them identical.
 
-Target (issue 2): ik_nearest <= 50 us per call. Writes benchmarks/results/ik_nearest.json.
+Targets: issue 2, ik_nearest <= 50 us per call; issue 17, <= 10 us, with or without the arm angle held.
+Writes benchmarks/results/ik_nearest.json.
 """
 
 from __future__ import annotations
@@ -198,7 +199,9 @@ def main() -> None:
           "singularity); the solutions drift along the self-motion from the path's own q, since no solver here\n"
           "holds the arm angle")
     ok = all(r["time"]["median_us"] <= 50 for r in results if r["solver"] == "lattebot ik_nearest")
-    print(f"\ntarget ik_nearest median <= 50 us per call: {'MET' if ok else 'NOT MET'}")
+    ok17 = all(r["time"]["median_us"] <= 10 for r in results if r["solver"].startswith("lattebot"))
+    print(f"\ntarget ik_nearest median <= 50 us per call (issue 2): {'MET' if ok else 'NOT MET'}; "
+          f"<= 10 us, arm angle held or not (issue 17): {'MET' if ok17 else 'NOT MET'}")
     path = write_json("ik_nearest.json", {"machine": machine_info(), "args": vars(args), "results": results})
     print(f"wrote {path}")
 
