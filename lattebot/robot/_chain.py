@@ -21,16 +21,46 @@ from lattebot.robot import _vec as v3
 _JIT = dict(cache=True, error_model="numpy")
 
 
+# Cephes minimax coefficients for sin and cos on [-pi/4, pi/4] (Moshier, Cephes Math Library).
+_SIN = (1.58962301576546568060e-10, -2.50507477628578072866e-8, 2.75573136213857245213e-6,
+        -1.98412698295895385996e-4, 8.33333333332211858878e-3, -1.66666666666666307295e-1)
+_COS = (-1.13585365213876817300e-11, 2.08757008419747316778e-9, -2.75573141792967388112e-7,
+        2.48015872888517045348e-5, -1.38888888888730564116e-3, 4.16666666666665929218e-2)
+# pi/2 split in three parts for Cody-Waite range reduction
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079625129699707031, 7.54978941586159635335e-8, 5.39030252995776476554e-15
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def sincos(x):  # type: ignore[no-untyped-def]
+    """(sin x, cos x) to about 1 ulp for |x| < 1e3, branch-free so loops over it vectorise
+    (numpy's and libm's trig calls do not)."""
+    k = math.floor(x * 0.63661977236758134308 + 0.5)  # nearest multiple of pi/2
+    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    sr = r + r * z * (((((_SIN[0] * z + _SIN[1]) * z + _SIN[2]) * z + _SIN[3]) * z + _SIN[4]) * z + _SIN[5])
+    cr = 1.0 - 0.5 * z + z * z * (((((_COS[0] * z + _COS[1]) * z + _COS[2]) * z + _COS[3]) * z + _COS[4]) * z + _COS[5])
+    quadrant = int(k) & 3
+    swap = float(quadrant & 1)  # odd quadrants exchange sin and cos
+    sign_s = 1.0 - 2.0 * float((quadrant >> 1) & 1)  # quadrants 2, 3 negate sin
+    sign_c = 1.0 - 2.0 * float(((quadrant + 1) >> 1) & 1)  # quadrants 1, 2 negate cos
+    return sign_s * (sr + swap * (cr - sr)), sign_c * (cr + swap * (sr - cr))
+
+
 @numba.njit(**_JIT)
-def chain(H, O, q, k, zs, os):  # type: ignore[no-untyped-def]
+def chain(H, O, q, k, zs, os, branch_free_trig=False):  # type: ignore[no-untyped-def]
     """Walk the first k joints at q: writes each joint's world axis zs[i] and origin os[i] (i < k) and
-    returns R_0k as a row-major 9-tuple."""
+    returns R_0k as a row-major 9-tuple. ``branch_free_trig``: sin and cos by :func:`sincos` (as the
+    batched FK) instead of libm."""
     R = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     p = v3.row(O, 0)
     for i in range(k):
         os[i, 0], os[i, 1], os[i, 2] = p
         hi = v3.row(H, i)
-        R = v3.mm(R, v3.rot_cs(hi, math.cos(q[i]), math.sin(q[i])))
+        if branch_free_trig:
+            sn, cn = sincos(q[i])
+        else:
+            sn, cn = math.sin(q[i]), math.cos(q[i])
+        R = v3.mm(R, v3.rot_cs(hi, cn, sn))
         zs[i, 0], zs[i, 1], zs[i, 2] = v3.mv(R, hi)
         if i < k - 1:
             p = v3.axpy(1.0, v3.mv(R, v3.sub(v3.row(O, i + 1), v3.row(O, i))), p)
@@ -63,7 +93,7 @@ def sew(S, e_r, W, h):  # type: ignore[no-untyped-def]
     returns (psi, x, y, e, c, L) with psi = atan2(y, x), the pieces the gradient needs."""
     dWS = v3.sub(W, S)
     L = math.sqrt(v3.dot(dWS, dWS))
-    e = v3.scale(1.0 / L, dWS)
+    e = (dWS[0] / L, dWS[1] / L, dWS[2] / L)
     c = v3.cross(e, e_r)
     y = -v3.dot(v3.cross(e, c), h)
     x = -v3.dot(c, h)
@@ -120,7 +150,7 @@ def augmented(H, O, FR, Fp, S, W0, e_r, T, psi, q, F, A, zs, os):  # type: ignor
         z = v3.row(zs, j)
         dW = v3.cross(z, v3.sub(W, v3.row(os, j)))
         ed = v3.dot(e, dW)
-        de = v3.scale(1.0 / L, v3.axpy(-ed, e, dW))
+        de = ((dW[0] - e[0] * ed) / L, (dW[1] - e[1] * ed) / L, (dW[2] - e[2] * ed) / L)
         dh = v3.cross(z, h) if j < 3 else (0.0, 0.0, 0.0)
         dc = v3.cross(de, er)
         dec = v3.add(v3.cross(de, c), v3.cross(e, dc))
@@ -255,5 +285,5 @@ def jacobian_batch(H, O, k, p0, q, out):  # type: ignore[no-untyped-def]
     zs = np.empty((7, 3))
     os = np.empty((7, 3))
     for n in range(q.shape[0]):
-        R = chain(H, O, q[n], k, zs, os)
+        R = chain(H, O, q[n], k, zs, os, True)
         jacobian_into(zs, os, k, frame_point(O, R, os, k, v3.vec(p0)), out[n])

@@ -45,29 +45,7 @@ def fk_jacobian(data: ArmData, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     return R, p, J
 
 
-# Cephes minimax coefficients for sin and cos on [-pi/4, pi/4] (Moshier, Cephes Math Library).
-_SIN = (1.58962301576546568060e-10, -2.50507477628578072866e-8, 2.75573136213857245213e-6,
-        -1.98412698295895385996e-4, 8.33333333332211858878e-3, -1.66666666666666307295e-1)
-_COS = (-1.13585365213876817300e-11, 2.08757008419747316778e-9, -2.75573141792967388112e-7,
-        2.48015872888517045348e-5, -1.38888888888730564116e-3, 4.16666666666665929218e-2)
-# pi/2 split in three parts for Cody-Waite range reduction
-_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079625129699707031, 7.54978941586159635335e-8, 5.39030252995776476554e-15
-
-
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _sincos(x):  # type: ignore[no-untyped-def]
-    """(sin x, cos x) to about 1 ulp for |x| < 1e3, branch-free so loops over it vectorise
-    (numpy's and libm's trig calls do not)."""
-    k = math.floor(x * 0.63661977236758134308 + 0.5)  # nearest multiple of pi/2
-    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
-    z = r * r
-    sr = r + r * z * (((((_SIN[0] * z + _SIN[1]) * z + _SIN[2]) * z + _SIN[3]) * z + _SIN[4]) * z + _SIN[5])
-    cr = 1.0 - 0.5 * z + z * z * (((((_COS[0] * z + _COS[1]) * z + _COS[2]) * z + _COS[3]) * z + _COS[4]) * z + _COS[5])
-    quadrant = int(k) & 3
-    swap = float(quadrant & 1)  # odd quadrants exchange sin and cos
-    sign_s = 1.0 - 2.0 * float((quadrant >> 1) & 1)  # quadrants 2, 3 negate sin
-    sign_c = 1.0 - 2.0 * float(((quadrant + 1) >> 1) & 1)  # quadrants 1, 2 negate cos
-    return sign_s * (sr + swap * (cr - sr)), sign_c * (cr + swap * (sr - cr))
+_sincos = _chain.sincos  # the tests' name for it
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=True)
@@ -98,7 +76,7 @@ def _fk_block(H, O, k, R0, p0, qT, start, stop, out):  # type: ignore[no-untyped
             dx, dy, dz = p0[0] - O[i, 0], p0[1] - O[i, 1], p0[2] - O[i, 2]
         qi = qT[i]
         for n in range(N):
-            sn, cn = _sincos(qi[start + n])
+            sn, cn = _chain.sincos(qi[start + n])
             v = 1.0 - cn
             m00 = cn + x * x * v
             m01 = x * y * v - z * sn

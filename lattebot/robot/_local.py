@@ -44,30 +44,108 @@ def rigid(T, tol):  # type: ignore[no-untyped-def]
     return max(abs(T[3, 0]), abs(T[3, 1]), abs(T[3, 2]), abs(T[3, 3] - 1.0)) <= tol
 
 
-@numba.njit(**_JIT)
-def _to_flange(T, offset, Tf):  # type: ignore[no-untyped-def]
-    """Tf = T @ offset (the flange pose for a target given in a frame attached after joint 7)."""
-    for a in range(4):
-        for b in range(4):
-            acc = 0.0
-            for k in range(4):
-                acc += T[a, k] * offset[k, b]
-            Tf[a, b] = acc
+# Damped least squares in matrix form (numba's BLAS-backed products and LAPACK solve). It is kept
+# arithmetic-for-arithmetic as it was before the kernels were merged, so that the brew's trajectory,
+# which is sensitive to the last bit of every one of its ~80,000 local solves, does not change; the
+# tests hold fk_jac_matrix to the shared chain (_chain.fk_jac) to 1e-14.
+@numba.njit(cache=True, error_model="numpy")
+def _rodrigues(k: np.ndarray, theta: float, out: np.ndarray) -> None:
+    c = math.cos(theta)
+    s = math.sin(theta)
+    v = 1.0 - c
+    x, y, z = k[0], k[1], k[2]
+    out[0, 0] = c + x * x * v
+    out[0, 1] = x * y * v - z * s
+    out[0, 2] = x * z * v + y * s
+    out[1, 0] = y * x * v + z * s
+    out[1, 1] = c + y * y * v
+    out[1, 2] = y * z * v - x * s
+    out[2, 0] = z * x * v - y * s
+    out[2, 1] = z * y * v + x * s
+    out[2, 2] = c + z * z * v
 
 
-@numba.njit(**_JIT)
-def _dls(arm, T, q, max_iter, max_step, J, R, p, A, e, y):  # type: ignore[no-untyped-def]
-    """Damped least squares on the flange pose from q (changed in place, clamped to the limits).
-    Returns (max abs error, iterations)."""
-    H, O, FR, Fp = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm)
-    lower, upper = arm_lower(arm), arm_upper(arm)
+@numba.njit(cache=True, error_model="numpy")
+def fk_jac_matrix(H: np.ndarray, O: np.ndarray, FR: np.ndarray, Fp: np.ndarray, q: np.ndarray,
+           R_out: np.ndarray, p_out: np.ndarray, J: np.ndarray) -> None:
+    """Flange rotation, position and geometric Jacobian (rows v, w in yumi_body) at q, in matrix form."""
+    R = np.eye(3)
+    Ri = np.empty((3, 3))
+    origins = np.empty((7, 3))
+    axes = np.empty((7, 3))
+    p = O[0].copy()
+    for i in range(7):
+        origins[i] = p
+        _rodrigues(H[i], q[i], Ri)
+        R = R @ Ri
+        axes[i] = R @ H[i]
+        if i < 6:
+            p = p + R @ (O[i + 1] - O[i])
+    p = p + R @ (Fp - O[6])
+    R_out[:, :] = R @ FR
+    p_out[:] = p
+    for i in range(7):
+        z = axes[i]
+        r = p - origins[i]
+        J[0, i] = z[1] * r[2] - z[2] * r[1]
+        J[1, i] = z[2] * r[0] - z[0] * r[2]
+        J[2, i] = z[0] * r[1] - z[1] * r[0]
+        J[3, i] = z[0]
+        J[4, i] = z[1]
+        J[5, i] = z[2]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rot_log(R: np.ndarray, out: np.ndarray) -> None:
+    cos = (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0
+    cos = min(1.0, max(-1.0, cos))
+    angle = math.acos(cos)
+    vx = R[2, 1] - R[1, 2]
+    vy = R[0, 2] - R[2, 0]
+    vz = R[1, 0] - R[0, 1]
+    s = math.sin(angle)
+    if s < 1e-7:
+        if angle < 1.0:
+            scale = 0.5 + angle * angle / 12.0
+            out[0] = vx * scale
+            out[1] = vy * scale
+            out[2] = vz * scale
+            return
+        # near pi: axis from the symmetric part
+        best = 0
+        for i in range(3):
+            if R[i, i] > R[best, best]:
+                best = i
+        ax = np.empty(3)
+        for i in range(3):
+            ax[i] = (R[i, best] + (1.0 if i == best else 0.0)) / 2.0
+        n = math.sqrt(ax[0] ** 2 + ax[1] ** 2 + ax[2] ** 2)
+        for i in range(3):
+            out[i] = ax[i] / n * angle
+        return
+    scale = angle / (2.0 * s)
+    out[0] = vx * scale
+    out[1] = vy * scale
+    out[2] = vz * scale
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _dls_matrix(H, O, FR, Fp, lower, upper, T, q0, max_iter, max_step):  # type: ignore[no-untyped-def]
+    q = q0.copy()
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    J = np.empty((6, 7))
+    e = np.empty(6)
+    w = np.empty(3)
+    Rt = np.ascontiguousarray(T[:3, :3])
     err = 1e300
     it = 0
     for it in range(max_iter + 1):
-        _chain.fk_jac(H, O, FR, Fp, q, R, p, J)
-        w = _chain.rot_log(v3.mm(v3.mat(T), v3.tr(v3.mat(R))))
+        fk_jac_matrix(H, O, FR, Fp, q, R, p, J)
         for i in range(3):
             e[i] = T[i, 3] - p[i]
+        _rot_log(Rt @ np.ascontiguousarray(R.T), w)
+        for i in range(3):
             e[3 + i] = w[i]
         err = 0.0
         for i in range(6):
@@ -75,25 +153,18 @@ def _dls(arm, T, q, max_iter, max_step, J, R, p, A, e, y):  # type: ignore[no-un
         if err < 1e-12 or it == max_iter:
             break
         lam2 = min(1e-2, err * err)
-        for a in range(6):
-            for b in range(6):
-                acc = 0.0
-                for k in range(7):
-                    acc += J[a, k] * J[b, k]
-                A[a, b] = acc + (lam2 if a == b else 0.0)
-        if not _chain.solve_n(A, e, y, 6):
-            break
+        A = J @ J.T
+        for i in range(6):
+            A[i, i] += lam2
+        dq = J.T @ np.linalg.solve(A, e)
         n = 0.0
-        for k in range(7):  # dq = J^T y into e (7,)
-            acc = 0.0
-            for a in range(6):
-                acc += J[a, k] * y[a]
-            e[k] = acc
-            n = max(n, abs(acc))
-        f = 1.0 if n <= max_step else max_step / n
-        for k in range(7):
-            q[k] = min(upper[k], max(lower[k], q[k] + f * e[k]))
-    return err, it
+        for i in range(7):
+            n = max(n, abs(dq[i]))
+        scale = 1.0 if n <= max_step else max_step / n
+        for i in range(7):
+            q[i] = min(upper[i], max(lower[i], q[i] + scale * dq[i]))
+    return q, err, it
+
 
 
 @numba.njit(**_JIT)
@@ -115,26 +186,19 @@ def _inside(q, lower, upper):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def _sew_of(arm, q, zs, os):  # type: ignore[no-untyped-def]
-    R = _chain.chain(arm_H(arm), arm_O(arm), q, 7, zs, os)
-    W = _chain.frame_point(arm_O(arm), R, os, 7, v3.vec(arm_W0(arm)))
-    return _chain.sew(v3.vec(arm_S(arm)), v3.vec(arm_er(arm)), W, v3.row(zs, 3))[0]
-
-
-@numba.njit(**_JIT)
-def nearest(arm, T, offset, q_seed, psi, hold, max_iter, max_step, max_jump, tol, q):  # type: ignore[no-untyped-def]
-    """ik_nearest in one call: writes the answer into q (7,). Returns (status, error, iterations, joint):
-    status OK, NOT_RIGID, BAD_SEED, NOT_CONVERGED, JUMP (joint: the one that jumped) or OUTSIDE_LIMITS
-    (joint: the first outside). ``hold``: keep arm angle psi (Newton on the 7x7 augmented system);
-    otherwise damped least squares on the pose, with the seed's arm angle held as a fallback."""
+def nearest(arm, T, Tf, q_seed, psi, hold, max_iter, max_step, max_jump, tol, q):  # type: ignore[no-untyped-def]
+    """ik_nearest in one call for target T (4, 4) in the caller's frame and Tf, the same as a flange
+    pose: writes the answer into q (7,). Returns (status, error, iterations, joint): status OK,
+    NOT_RIGID, BAD_SEED, NOT_CONVERGED, JUMP (joint: the one that jumped) or OUTSIDE_LIMITS (joint: the
+    first outside). ``hold``: keep arm angle psi (Newton on the 7x7 augmented system); otherwise damped
+    least squares on the pose, and psi, when finite, is the seed's arm angle for a Newton fallback where
+    it stalls (the caller passes NaN first and repeats with it on NOT_CONVERGED)."""
     if not rigid(T, 1e-6):
         return NOT_RIGID, 0.0, 0, -1
     for j in range(7):
         if not math.isfinite(q_seed[j]):
             return BAD_SEED, 0.0, 0, j
     lower, upper = arm_lower(arm), arm_upper(arm)
-    Tf = np.empty((4, 4))
-    _to_flange(T, offset, Tf)
     A = np.empty((7, 7))
     F = np.empty(7)
     dq = np.empty(7)
@@ -148,18 +212,15 @@ def nearest(arm, T, offset, q_seed, psi, hold, max_iter, max_step, max_jump, tol
         err = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf, psi, q, max_iter,
                             True, A, F, dq, zs, os)
     else:
-        J = np.empty((6, 7))
-        R = np.empty((3, 3))
-        p = np.empty(3)
-        e = np.empty(7)
-        y = np.empty(6)
-        err, iters = _dls(arm, Tf, q, max_iter, max_step, J, R, p, A, e, y)
-        if not err < tol:
+        qd, err, iters = _dls_matrix(args[0], args[1], args[2], args[3], lower, upper, Tf, q_seed, max_iter, max_step)
+        for j in range(7):
+            q[j] = qd[j]
+        if not err < tol and math.isfinite(psi):
             # Near a singularity damped least squares can stall; holding the seed's arm angle gives
             # Newton a well-posed square system instead.
             qn = q_seed.copy()
             errn = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf,
-                                 _sew_of(arm, q_seed, zs, os), qn, max_iter, True, A, F, dq, zs, os)
+                                 psi, qn, max_iter, True, A, F, dq, zs, os)
             if errn < tol:
                 _nearest_turn(qn, q_seed, lower, upper)
                 if _inside(qn, lower, upper):

@@ -31,6 +31,8 @@ _JIT = dict(cache=True, error_model="numpy")
 #: (rad). Near q6 = 0 (q2 = 0) two axes are almost collinear, the roots lie along a near-continuum in
 #: (q5, q7) ((q1, q3)), and a partner can sit more than a radian away along it.
 PARTNER_ROUNDS = 3
+#: Roots with |q6| or |q2| below this (rad) get a Newton start at their wrist (shoulder) flip.
+FLIP_NEAR = 0.1
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
 
 
@@ -66,18 +68,20 @@ def _elbow_axis(n_sew, e_ce, X13, X57):  # type: ignore[no-untyped-def]
 def _after_q1(H, O, R2, c1, s1, h, g0, z7, u, rad_u, d6):  # type: ignore[no-untyped-def]
     """The chain after q1 (cos c1, sin s1): q3 by SP1, q4 by SP1, the two residuals.
 
-    g0 = X57 - O1 (joint-1 origin), z7 the world axis 7; u, rad_u: the wrist meeting point seen from
-    joint 4 and its radius about H4; d6 = H5 . rot(H6, q6) H7. Returns (reach, alignment, c3, s3, c4, s4).
+    g0 = X57 - o1 (the joint-1 origin), z7 the world axis 7; u, rad_u: the wrist meeting point seen from
+    joint 4 and its radius about H4; d6 = H5 . rot(H6, q6) H7. Returns (reach, alignment, x3, y3, x4, y4)
+    with q3 = atan2(y3, x3), q4 = atan2(y4, x4).
     """
     H1, H3, H4, H5 = v3.row(H, 0), v3.row(H, 2), v3.row(H, 3), v3.row(H, 4)
     t4 = v3.mtv(R2, v3.rot_v(H1, c1, -s1, h))  # R02^T h
     x3, y3 = sp1_xy(H4, t4, H3)
     n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
     c3, s3 = x3 * n3, y3 * n3
-    # v = R03^T (X57 - o4), o4 = o1 + R01 (D10 + R2 (D21 + R23 D32))
-    g = v3.sub(v3.mtv(R2, v3.sub(v3.rot_v(H1, c1, -s1, g0), v3.sub(v3.row(O, 1), v3.row(O, 0)))),
-               v3.sub(v3.row(O, 2), v3.row(O, 1)))
-    v = v3.sub(v3.rot_v(H3, c3, -s3, g), v3.sub(v3.row(O, 3), v3.row(O, 2)))
+    # w = X57 - o4, with o4 = o1 + R01 (D10 + R2 (D21 + R23 D32)); v = R03^T w
+    D = v3.axpy(1.0, v3.mv(R2, v3.axpy(1.0, v3.rot_v(H3, c3, s3, v3.sub(v3.row(O, 3), v3.row(O, 2))),
+                                       v3.sub(v3.row(O, 2), v3.row(O, 1)))), v3.sub(v3.row(O, 1), v3.row(O, 0)))
+    w = v3.sub(g0, v3.rot_v(H1, c1, s1, D))
+    v = v3.rot_v(H3, c3, -s3, v3.mtv(R2, v3.rot_v(H1, c1, -s1, w)))
     v_ax = v3.dot(v, H4)
     rad_v = math.sqrt(max(0.0, v3.dot(v, v) - v_ax * v_ax))
     x4, y4 = sp1_xy(u, v, H4)
@@ -85,7 +89,7 @@ def _after_q1(H, O, R2, c1, s1, h, g0, z7, u, rad_u, d6):  # type: ignore[no-unt
     c4, s4 = x4 * n4, y4 * n4
     # alignment: H5 . R47 H7 = (rot(H4, q4) H5) . (R03^T z7) must equal H5 . rot(H6, q6) H7
     z7_3 = v3.rot_v(H3, c3, -s3, v3.mtv(R2, v3.rot_v(H1, c1, -s1, z7)))
-    return rad_v - rad_u, v3.dot(v3.rot_v(H4, c4, s4, H5), z7_3) - d6, c3, s3, c4, s4
+    return rad_v - rad_u, v3.dot(v3.rot_v(H4, c4, s4, H5), z7_3) - d6, x3, y3, x4, y4
 
 
 @numba.njit(**_JIT, fastmath=True)
@@ -96,7 +100,8 @@ def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
     H, O = arm_H(arm), arm_O(arm)
     R2g, X13g, A3g, lam7, u_g, rad_u, d6 = grid_R2(grid), grid_X13(grid), grid_axis3(grid), grid_lam7(grid), \
         grid_u(grid), grid_rad_u(grid), grid_d6(grid)
-    z7, o7, e_ce, n_sew = pose_z7(pose), pose_o7(pose), pose_e_ce(pose), pose_n_sew(pose)
+    z7 = v3.mv(pose_R07(pose), v3.row(H, 6))
+    o7, e_ce, n_sew = pose_o7(pose), pose_e_ce(pose), pose_n_sew(pose)
     H1 = v3.row(H, 0)
     O0 = v3.row(O, 0)
     n2, n6 = R2g.shape[0], lam7.shape[0]
@@ -126,7 +131,7 @@ def point(arm, pose, R2, X13, R6, lam7, lam5, branch, q_out):  # type: ignore[no
     """
     H, O = arm_H(arm), arm_O(arm)
     H1, H5, H7 = v3.row(H, 0), v3.row(H, 4), v3.row(H, 6)
-    z7, o7 = pose_z7(pose), pose_o7(pose)
+    z7, o7 = v3.mv(pose_R07(pose), H7), pose_o7(pose)
     X57 = v3.axpy(lam7, z7, o7)
     h = _elbow_axis(pose_n_sew(pose), pose_e_ce(pose), X13, X57)
     ca, sa, cb, sb, fold = sp4_cs(h, v3.mv(R2, v3.row(H, 2)), H1, 0.0)
@@ -135,15 +140,19 @@ def point(arm, pose, R2, X13, R6, lam7, lam5, branch, q_out):  # type: ignore[no
     u_ax = v3.dot(u, v3.row(H, 3))
     rad_u = math.sqrt(max(0.0, v3.dot(u, u) - u_ax * u_ax))
     R6h7 = v3.mv(R6, H7)
-    r0, r1, c3, s3, c4, s4 = _after_q1(H, O, R2, c1, s1, h, v3.sub(X57, v3.row(O, 0)), z7, u, rad_u,
+    r0, r1, x3, y3, x4, y4 = _after_q1(H, O, R2, c1, s1, h, v3.sub(X57, v3.row(O, 0)), z7, u, rad_u,
                                        v3.dot(H5, R6h7))
     if q_out.shape[0] > 0:
+        n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
+        c3, s3 = x3 * n3, y3 * n3
+        n4 = 1.0 / math.sqrt(x4 * x4 + y4 * y4)
+        c4, s4 = x4 * n4, y4 * n4
         R07 = pose_R07(pose)
         R03 = v3.mm(v3.mm(v3.rot_cs(H1, c1, s1), R2), v3.rot_cs(v3.row(H, 2), c3, s3))
         R47 = v3.mtm(v3.mm(R03, v3.rot_cs(v3.row(H, 3), c4, s4)), R07)
         q_out[0] = math.atan2(s1, c1)
-        q_out[2] = math.atan2(s3, c3)
-        q_out[3] = math.atan2(s4, c4)
+        q_out[2] = math.atan2(y3, x3)
+        q_out[3] = math.atan2(y4, x4)
         x5, y5 = sp1_xy(R6h7, v3.mv(R47, H7), H5)  # q5 by SP1
         q_out[4] = math.atan2(y5, x5)
         x7, y7 = sp1_xy(v3.mtv(R6, H5), v3.mtv(R47, H5), H7)  # q7 by SP1
@@ -270,7 +279,7 @@ def pack_grid(arm, q2, q6):  # type: ignore[no-untyped-def]
     return a, b
 
 
-# pose: T (16), R07 (9), o7 (3), z7 (3), e_ce (3), n_sew (3), psi (1)
+# pose: T (16), R07 (9), o7 (3), unused (3), e_ce (3), n_sew (3), psi (1)
 @numba.njit(**_JIT, inline="always")
 def pose_T(p):  # type: ignore[no-untyped-def]
     return p[0:16].reshape(4, 4)
@@ -284,11 +293,6 @@ def pose_R07(p):  # type: ignore[no-untyped-def]
 @numba.njit(**_JIT, inline="always")
 def pose_o7(p):  # type: ignore[no-untyped-def]
     return (p[25], p[26], p[27])
-
-
-@numba.njit(**_JIT, inline="always")
-def pose_z7(p):  # type: ignore[no-untyped-def]
-    return (p[28], p[29], p[30])
 
 
 @numba.njit(**_JIT, inline="always")
@@ -316,7 +320,6 @@ def prepare_pose(arm, T, psi, pose):  # type: ignore[no-untyped-def]
             pose[4 * a + b] = T[a, b]
     R07 = v3.mm(v3.mat(T), v3.tr(v3.mat(FR)))
     o7 = v3.add(v3.vec(T[:3, 3]), v3.mv(R07, v3.sub(v3.row(O, 6), v3.vec(Fp))))
-    z7 = v3.mv(R07, v3.row(H, 6))
     W = v3.add(o7, v3.mv(R07, v3.sub(v3.vec(arm_W0(arm)), v3.row(O, 6))))
     dWS = v3.sub(W, v3.vec(arm_S(arm)))
     reach = math.sqrt(v3.dot(dWS, dWS))
@@ -332,11 +335,27 @@ def prepare_pose(arm, T, psi, pose):  # type: ignore[no-untyped-def]
     n_sew = v3.cross(e_sw, e_ce)
     pose[16:25] = R07
     pose[25:28] = o7
-    pose[28:31] = z7
+    pose[28:31] = 0.0
     pose[31:34] = e_ce
     pose[34:37] = n_sew
     pose[37] = psi
     return reach, True
+
+
+def pose_from_parts(T: np.ndarray, R07: np.ndarray, o7: np.ndarray, e_ce: np.ndarray, n_sew: np.ndarray,
+                    psi: float) -> np.ndarray:
+    """The pose array (POSE_SIZE,) from its parts as NumPy computes them (IKArm.ik_solutions, so that a
+    single call gives the same last bits as before the kernels were merged; prepare_pose is the
+    compiled equivalent for batches)."""
+    pose = np.empty(POSE_SIZE)
+    pose[0:16] = T.ravel()
+    pose[16:25] = R07.ravel()
+    pose[25:28] = o7
+    pose[28:31] = 0.0  # unused: z7 is formed from R07 inside the (fastmath) kernels
+    pose[31:34] = e_ce
+    pose[34:37] = n_sew
+    pose[37] = psi
+    return pose
 
 
 @numba.njit(**_JIT)
@@ -552,6 +571,37 @@ def _select(arm, q, err, sigma):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
+def _with_flips(arm, pose, q, err, newton_iters, tol):  # type: ignore[no-untyped-def]
+    """Add the flipped partners of roots near the wrist (|q6| < FLIP_NEAR) or shoulder (|q2| < FLIP_NEAR)
+    singularity: Newton from (q5 +- pi, -q6, q7 +- pi), resp. (q1 +- pi, -q2, q3 +- pi).
+
+    For a spherical wrist that flip is an exact second solution; YuMi's axes 5 and 7 (1 and 3) do not
+    intersect, so it is only close, and closest where q6 (q2) is near 0. There the grid, parametrised by
+    q6 (q2), cannot see the partner: the meeting point X57 (X13) runs off as 1/q6 and the residuals of
+    the partner's cell are a narrow spike between its corners.
+    """
+    n = 0
+    for k in range(q.shape[0]):
+        n += (abs(q[k, 5]) < FLIP_NEAR) + (abs(q[k, 1]) < FLIP_NEAR)
+    if n == 0:
+        return q, err
+    seeds = np.empty((4 * n, 7))
+    m = 0
+    for k in range(q.shape[0]):
+        for mid, a, b in ((5, 4, 6), (1, 0, 2)):
+            if abs(q[k, mid]) < FLIP_NEAR:
+                for sa in (-1.0, 1.0):
+                    for sb in (-1.0, 1.0):
+                        seeds[m] = q[k]
+                        seeds[m, mid] = -q[k, mid]
+                        seeds[m, a] += sa * math.pi
+                        seeds[m, b] += sb * math.pi
+                        m += 1
+    q2, err2 = _polish_arm(arm, pose, seeds, newton_iters)
+    return _converged_distinct(np.vstack((q, q2)), np.concatenate((err, err2)), tol)
+
+
+@numba.njit(**_JIT)
 def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma, tol):  # type: ignore[no-untyped-def]
     """Every solution within the limits of one prepared pose: (q (k, 7), residual (k,), sigma_min (k,)).
 
@@ -587,6 +637,7 @@ def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma,
         q = np.vstack((q, q2))
         err = np.concatenate((err, err2))
     q, err = _converged_distinct(q, err, tol)
+    q, err = _with_flips(arm, pose, q, err, newton_iters, tol)
     sigma, null = _sigmas(arm, pose, q)
     searched = 0  # roots [0, searched) have had their partner search
     for _ in range(PARTNER_ROUNDS):  # partners found are searched in turn: a walk along the near-continuum

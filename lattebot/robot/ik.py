@@ -42,9 +42,12 @@ SUBGRID = 4
 #: Newton iterations per seed; roots whose augmented Jacobian has a smaller singular value than
 #: PARTNER_SIGMA get a search for a close partner root.
 NEWTON_ITERS = 12
-PARTNER_SIGMA = 0.01
+PARTNER_SIGMA = 0.03
 #: Every returned solution satisfies |pose error| and |arm-angle error| below this (m, rad).
 RESIDUAL_TOL = 1e-10
+#: Newton's root test (largest component of the residual): half the bound, so that the rotation
+#: error's norm (up to sqrt(3) times its largest component) stays below RESIDUAL_TOL too.
+ACCEPT_TOL = RESIDUAL_TOL / 2
 #: Smallest singular value of the augmented Jacobian below which a solution is flagged near-singular.
 SINGULAR_SIGMA = 1e-3
 
@@ -119,8 +122,8 @@ class IKArm(Arm):
         if not np.isfinite(psi):
             raise InputError("arm angle psi must be finite (radians)")
         Tf = self._flange_target(T, frame)
-        pose = np.empty(_search.POSE_SIZE)
-        reach, defined = _search.prepare_pose(self._pack, Tf, psi, pose)
+        wrist = self.wrist_point(Tf)
+        reach = float(np.linalg.norm(wrist - self.shoulder))
         if reach > self.max_reach + 1e-9:
             out = reach - self.max_reach
             raise UnreachableError(
@@ -128,10 +131,15 @@ class IKArm(Arm):
                 f"{reach * 1000:.1f} mm from the shoulder, the arm reaches at most {self.max_reach * 1000:.1f} mm",
                 distance=out,
             )
-        if not defined:
-            raise InputError("the shoulder-wrist line is parallel to the arm-angle reference: arm angle undefined")
+        # The pose's parts by NumPy, as before the kernels were merged: the same last bits, so that
+        # plans built on ik (the brew) do not change. ik_solutions_batch forms them compiled.
+        F = self._flange_zero
+        R07 = Tf[:3, :3] @ F[:3, :3].T
+        o7 = Tf[:3, 3] + R07 @ (self.O[6] - F[:3, 3])
+        _, e_ce, n_sew = self.sew_plane(wrist, psi)
+        pose = _search.pose_from_parts(Tf, R07, o7, e_ce, n_sew, psi)
         q, err, sigma = _search.solve(self._pack, self._grid_pack, pose, self._r, NEAR_MISS, NEAR_FOLD, SUBGRID,
-                                      NEWTON_ITERS, PARTNER_SIGMA, RESIDUAL_TOL)
+                                      NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
         return IKSolutions(q, err, sigma, sigma < SINGULAR_SIGMA)
 
     def ik(self, T: np.ndarray, psi: float | np.ndarray, frame: str = "flange") -> np.ndarray | list[np.ndarray]:
@@ -177,7 +185,7 @@ class IKArm(Arm):
             raise InputError(f"pose {int(np.argmin(defined))}: the shoulder-wrist line is parallel to the arm-angle "
                              "reference: arm angle undefined")
         q, err, sigma, counts = _search.solve_batch(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD, SUBGRID,
-                                                    NEWTON_ITERS, PARTNER_SIGMA, RESIDUAL_TOL)
+                                                    NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
         ends = np.cumsum(counts)
         return [IKSolutions(q[e - c:e], err[e - c:e], sigma[e - c:e], sigma[e - c:e] < SINGULAR_SIGMA)
                 for c, e in zip(counts, ends)]
@@ -222,10 +230,15 @@ class IKArm(Arm):
                 raise InputError(f"arm angle psi must be a number (radians), got {psi!r}") from exc
             if not math.isfinite(psi):
                 raise InputError("arm angle psi must be finite (radians)")
+        Tf = T if frame == "flange" else T @ offset
         q = np.empty(7)
-        status, err, iters, joint = _local.nearest(self._pack, T, offset, q_seed, psi if hold else 0.0, hold,
-                                                   max_iter, max_step, -1.0 if max_jump is None else float(max_jump),
-                                                   RESIDUAL_TOL, q)
+        jump = -1.0 if max_jump is None else float(max_jump)
+        status, err, iters, joint = _local.nearest(self._pack, T, Tf, q_seed, psi if hold else math.nan, hold,
+                                                   max_iter, max_step, jump, RESIDUAL_TOL, q)
+        if status == _local.NOT_CONVERGED and not hold:
+            # damped least squares stalled: again, with Newton holding the seed's arm angle as the fallback
+            status, err, iters, joint = _local.nearest(self._pack, T, Tf, q_seed, float(self.sew_angle(q_seed)),
+                                                       False, max_iter, max_step, jump, RESIDUAL_TOL, q)
         if status == _local.OK:
             return q
         if status == _local.NOT_RIGID:

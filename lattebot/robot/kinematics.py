@@ -213,10 +213,11 @@ class Arm:
         :attr:`reference`.
         """
         q = self._check_q(q)
-        flat = np.ascontiguousarray(q.reshape(-1, 7))
-        out = np.empty(len(flat))
-        _chain.sew_batch(self.H, self.O, self.shoulder, self._wrist_zero, self.reference, flat, out)
-        return out.reshape(q.shape[:-1]) if q.ndim > 1 else out[0]
+        R = self._rotations(q)
+        o = self._origins(R)
+        h = np.einsum("...ij,j->...i", R[..., 3, :, :], self.H[3])
+        wrist = o[..., 6, :] + np.einsum("...ij,j->...i", R[..., 6, :, :], self._wrist_zero - self.O[6])
+        return self.sew_from_points(wrist, h)
 
     def sew_from_points(self, wrist: np.ndarray, elbow_dir: np.ndarray) -> np.ndarray:
         """Arm angle from the wrist point and the shoulder-elbow direction (both in yumi_body)."""

@@ -101,7 +101,7 @@ def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", ful
     for f, a in starts:
         for step, count in ((1, gap_after[f]), (-1, gap_before[f])):
             out = np.empty((count, 7))
-            m = _local.track_arm_angle(arm._pack, Tc, psis, nodes[a], f, step, count, MAX_STEP, 1e-10, out)
+            m = _local.track_arm_angle(arm._pack, Tc, psis, nodes[a], f, step, count, MAX_STEP, 5e-11, out)
             prev = a
             for s in range(m):
                 b = add((f + (s + 1) * step) % n, out[s])
