@@ -13,35 +13,12 @@ import numba
 import numpy as np
 
 from lattebot.robot import _chain
-from lattebot.robot import _vec as v3
+from lattebot.robot._rigid import rigid
 from lattebot.robot._search import arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0
 
 _JIT = dict(cache=True, error_model="numpy")
 
 OK, NOT_RIGID, NOT_CONVERGED, JUMP, OUTSIDE_LIMITS, BAD_SEED = 0, 1, 2, 3, 4, 5
-
-
-@numba.njit(**_JIT)
-def rigid(T, tol):  # type: ignore[no-untyped-def]
-    """True when T (4, 4) is finite, its rotation orthonormal with det +1 (to tol) and its last row [0 0 0 1]."""
-    for a in range(4):
-        for b in range(4):
-            if not math.isfinite(T[a, b]):
-                return False
-    for a in range(3):
-        for b in range(3):
-            if abs(T[a, b]) > 2.0:
-                return False
-    for p in range(3):
-        for q in range(p, 3):
-            d = T[0, p] * T[0, q] + T[1, p] * T[1, q] + T[2, p] * T[2, q]
-            if abs(d - (1.0 if p == q else 0.0)) > tol:
-                return False
-    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
-           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
-    if not det > 0:
-        return False
-    return max(abs(T[3, 0]), abs(T[3, 1]), abs(T[3, 2]), abs(T[3, 3] - 1.0)) <= tol
 
 
 # Damped least squares in matrix form (numba's BLAS-backed products and LAPACK solve). It is kept

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from lattebot.errors import InputError, NotRigidError
+from lattebot.robot import _rigid
 
 
 def hat(k: np.ndarray) -> np.ndarray:
@@ -120,6 +121,8 @@ def check_rigid(T: np.ndarray, tol: float = 1e-6) -> np.ndarray:
 
     Raises :class:`NotRigidError` for NaN, a wrong shape, a non-orthonormal rotation or a bad last row.
     """
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4) and _rigid.rigid(T, tol):
+        return T  # the common case in one compiled call; the checks below name what is wrong
     try:
         T = np.asarray(T, dtype=float)
     except (TypeError, ValueError) as exc:
