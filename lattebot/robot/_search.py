@@ -31,6 +31,11 @@ _JIT = dict(cache=True, error_model="numpy")
 #: (rad). Near q6 = 0 (q2 = 0) two axes are almost collinear, the roots lie along a near-continuum in
 #: (q5, q7) ((q1, q3)), and a partner can sit more than a radian away along it.
 PARTNER_ROUNDS = 3
+#: The partner search stops once a pose has this many distinct roots (a continuum has infinitely many).
+MAX_ROOTS = 64
+#: Below this smallest singular value a root is on a continuum (exactly singular): no partner search,
+#: one representative per continuum.
+CONTINUUM_SIGMA = 1e-7
 #: Roots with |q6| or |q2| below this (rad) get a Newton start at their wrist (shoulder) flip.
 FLIP_NEAR = 0.1
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
@@ -643,15 +648,15 @@ def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma,
     for _ in range(PARTNER_ROUNDS):  # partners found are searched in turn: a walk along the near-continuum
         n_part = 0
         for k in range(searched, q.shape[0]):
-            if sigma[k] < partner_sigma:
+            if CONTINUUM_SIGMA <= sigma[k] < partner_sigma:
                 n_part += 1
-        if n_part == 0:
+        if n_part == 0 or q.shape[0] > MAX_ROOTS:
             break
         steps = PARTNER_STEPS
         part = np.empty((steps.shape[0] * n_part, 7))
         m = 0
         for k in range(searched, q.shape[0]):
-            if sigma[k] < partner_sigma:
+            if CONTINUUM_SIGMA <= sigma[k] < partner_sigma:
                 for s in range(steps.shape[0]):
                     part[m] = q[k] + steps[s] * null[k]
                     m += 1
@@ -659,7 +664,38 @@ def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma,
         q2, err2 = _polish_arm(arm, pose, part, newton_iters)
         q, err = _converged_distinct(np.vstack((q, q2)), np.concatenate((err, err2)), tol)
         sigma, null = _sigmas(arm, pose, q)
-    return _select(arm, q, err, sigma)
+    keep = _continuum_representatives(arm, q, sigma)
+    return _select(arm, q[keep].copy(), err[keep].copy(), sigma[keep].copy())
+
+
+@numba.njit(**_JIT)
+def _continuum_representatives(arm, q, sigma):  # type: ignore[no-untyped-def]
+    """Indices of the roots to keep: one representative per continuum.
+
+    At exactly q6 = 0 (q2 = 0) axes 5 and 7 (1 and 3) are collinear and only q5 + s q7 (q1 + s q3) is
+    fixed, s = +-1 as the two axes point the same way or not: the solutions form a continuum, of which
+    Newton finds arbitrary samples. Roots with a singular augmented Jacobian (sigma < CONTINUUM_SIGMA)
+    that lie there and agree in every other joint and in that sum are one continuum; the first is kept
+    (flagged near-singular by its sigma).
+    """
+    H = arm_H(arm)
+    n = q.shape[0]
+    keep = np.ones(n, dtype=np.bool_)
+    for mid, a, b in ((5, 4, 6), (1, 0, 2)):
+        sgn = 1.0 if v3.dot(v3.row(H, a), v3.row(H, b)) > 0 else -1.0
+        for i in range(n):
+            if not keep[i] or sigma[i] >= CONTINUUM_SIGMA or abs(q[i, mid]) > 1e-7:
+                continue
+            for k in range(i + 1, n):
+                if not keep[k] or sigma[k] >= CONTINUUM_SIGMA or abs(q[k, mid]) > 1e-7:
+                    continue
+                same = abs(_wrap((q[i, a] + sgn * q[i, b]) - (q[k, a] + sgn * q[k, b]))) < 1e-6
+                for j in range(7):
+                    if j != a and j != b and abs(_wrap(q[i, j] - q[k, j])) > 1e-6:
+                        same = False
+                if same:
+                    keep[k] = False
+    return np.nonzero(keep)[0]
 
 
 @numba.njit(**_JIT)

@@ -25,7 +25,7 @@ def test_compiled_sp1_is_the_vectorised_sp1(p: np.ndarray, k: np.ndarray, theta:
     p2 = rot(k, theta) @ p
     x, y = sp1_xy(tuple(p), tuple(p2), tuple(k))
     ref, _ = sp1(p, p2, k)
-    if np.hypot(x, y) > 1e-9:
+    if np.hypot(x, y) > 1e-4:  # p (nearly) along k: every angle (nearly) solves it
         assert abs(wrap_to_pi(np.arctan2(y, x) - ref)) < 1e-9
 
 
@@ -133,3 +133,22 @@ def test_ik_nearest_accepts_lists_and_tcp_targets() -> None:
     assert np.abs(arm.fk(out, frame="tcp") - T).max() < 1e-10
     held = arm.ik_nearest(T, q + 1e-3, frame="tcp", psi=float(arm.sew_angle(q)))
     np.testing.assert_allclose(held, q, atol=1e-8)
+
+
+@pytest.mark.parametrize("joint", [1, 5])
+def test_an_exactly_singular_pose_gives_flagged_representatives_of_its_continuum(joint: int) -> None:
+    """At q2 = 0 (q6 = 0) axes 1 and 3 (5 and 7) are collinear: a continuum of solutions. ik returns
+    a few valid representatives of it, flagged near-singular, not an endless list of samples."""
+    arm = yumi.arm("right")
+    rng = np.random.default_rng(17)
+    for _ in range(3):
+        q = rng.uniform(arm.lower * 0.8, arm.upper * 0.8)
+        q[joint] = 0.0
+        T, psi = arm.fk(q), float(arm.sew_angle(q))
+        sols = arm.ik_solutions(T, psi)
+        assert len(sols) < 40
+        on = np.abs(sols.q[:, joint]) < 1e-6
+        assert np.all(sols.near_singular[on])
+        if len(sols):
+            assert np.abs(arm.fk(sols.q)[:, :3, 3] - T[:3, 3]).max() < 1e-10
+            assert np.abs(wrap_to_pi(arm.sew_angle(sols.q) - psi)).max() < 1e-10
