@@ -251,19 +251,6 @@ def augmented_jacobians(H, O, FR, Fp, S, W0, e_r, T, psi, qs):  # type: ignore[n
 
 
 @numba.njit(**_JIT)
-def sew_batch(H, O, S, W0, e_r, q, out):  # type: ignore[no-untyped-def]
-    """Arm angle (wrapped to [-pi, pi)) of each configuration q (N, 7) into out (N,)."""
-    zs = np.empty((7, 3))
-    os = np.empty((7, 3))
-    er = v3.vec(e_r)
-    for n in range(q.shape[0]):
-        R = chain(H, O, q[n], 7, zs, os)
-        W = frame_point(O, R, os, 7, v3.vec(W0))
-        ps = sew(v3.vec(S), er, W, v3.row(zs, 3))[0]
-        out[n] = (ps + math.pi) % (2 * math.pi) - math.pi
-
-
-@numba.njit(**_JIT)
 def fk_jac(H, O, FR, Fp, q, R_out, p_out, J):  # type: ignore[no-untyped-def]
     """Flange rotation, position and geometric Jacobian (rows v, w in yumi_body) at q."""
     zs = np.empty((7, 3))

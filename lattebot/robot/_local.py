@@ -15,7 +15,7 @@ import numpy as np
 from lattebot.robot import _chain
 from lattebot.robot import _vec as v3
 from lattebot.robot._rigid import rigid
-from lattebot.robot._search import arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0
+from lattebot.robot._pack import arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0
 
 _JIT = dict(cache=True, error_model="numpy")
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lattebot.errors import ConvergenceError, InputError, JointLimitError, NotRigidError, UnreachableError
-from lattebot.robot import _local, _search
+from lattebot.robot import _local, _pack, _search
 from lattebot.robot.geometry import check_rigid
 from lattebot.robot.kinematics import Arm
 from lattebot.robot.self_motion import SelfMotion, self_motion
@@ -79,9 +79,9 @@ class IKArm(Arm):
         self._frame_to_flange = {name: np.linalg.inv(np.linalg.inv(self._flange_zero) @ f.zero_pose)
                                  for name, f in self.frames.items() if f.moved_by == 7}
         self._flange_offset = {**self._frame_to_flange, "flange": np.eye(4)}
-        self._pack = _search.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
+        self._pack = _pack.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
                                       self.shoulder, self._wrist_zero, self.reference, self.lower, self.upper)
-        self._grid_pack = _search.pack_grid(self._pack, q2, q6)
+        self._grid_pack = _pack.pack_grid(self._pack, q2, q6)
         self._r = np.empty((2, len(q2), len(q6), 3))  # grid residuals, scratch
         self._max_reach: float | None = None
 
@@ -137,7 +137,7 @@ class IKArm(Arm):
         R07 = Tf[:3, :3] @ F[:3, :3].T
         o7 = Tf[:3, 3] + R07 @ (self.O[6] - F[:3, 3])
         _, e_ce, n_sew = self.sew_plane(wrist, psi)
-        pose = _search.pose_from_parts(Tf, R07, o7, e_ce, n_sew, psi)
+        pose = _pack.pose_from_parts(Tf, R07, o7, e_ce, n_sew, psi)
         q, err, sigma = _search.solve(self._pack, self._grid_pack, pose, self._r, NEAR_MISS, NEAR_FOLD, SUBGRID,
                                       NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
         return IKSolutions(q, err, sigma, sigma < SINGULAR_SIGMA)
@@ -174,8 +174,8 @@ class IKArm(Arm):
                 raise type(exc)(f"pose {bad[0]}: {exc}") from None
         Tf = np.ascontiguousarray(T @ self._flange_offset[frame] if frame in self._flange_offset
                                   else np.array([self._flange_target(t, frame) for t in T]))
-        poses = np.empty((len(T), _search.POSE_SIZE))
-        reach, defined = _search.prepare_poses(self._pack, Tf, psi, poses)
+        poses = np.empty((len(T), _pack.POSE_SIZE))
+        reach, defined = _pack.prepare_poses(self._pack, Tf, psi, poses)
         far = np.nonzero(reach > self.max_reach + 1e-9)[0]
         if len(far):
             out = float(reach[far[0]] - self.max_reach)
