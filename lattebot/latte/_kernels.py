@@ -5,6 +5,12 @@ normalised coordinates ``xi_x = -1 + (j + 0.5) * 2 / n``, ``xi_y = -1 + (i + 0.5
 the liquid surface is the unit disc ``xi_x^2 + xi_y^2 < 1``.  Velocities passed to the
 advection kernels are on the same grid as the fields, already scaled by the caller to
 *cells per time step*, so the kernels need not know the physical metric.
+
+Threads and determinism: the kernels run in parallel (numba ``prange``) only over
+independent outputs: a row of a per-cell map, or one whole field of the cloud-in-cell
+scatter (whose additions into neighbouring cells would race between rows).  Every output
+value is computed by one thread in the serial order, so results are bit-identical for any
+thread count (``numba.set_num_threads``).
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ def _clamp_disc(yi: float, xj: float, n: int, rmax: float) -> tuple[float, float
     return yi, xj
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, parallel=True)
 def departure(u: np.ndarray, v: np.ndarray, sign: float, mask: np.ndarray, rmax_cells: float,
               py: np.ndarray, px: np.ndarray) -> None:
     """RK2 (midpoint) trajectory end points over one step, as fractional indices.
@@ -55,7 +61,7 @@ def departure(u: np.ndarray, v: np.ndarray, sign: float, mask: np.ndarray, rmax_
     """
     n = u.shape[0]
     rmax = 1.0 - rmax_cells * 2.0 / n
-    for i in range(n):
+    for i in nb.prange(n):
         for j in range(n):
             if not mask[i, j]:
                 py[i, j] = i
@@ -72,67 +78,63 @@ def departure(u: np.ndarray, v: np.ndarray, sign: float, mask: np.ndarray, rmax_
             px[i, j] = xj
 
 
-@nb.njit(cache=True, fastmath=True)
-def scatter(fields: np.ndarray, py: np.ndarray, px: np.ndarray, mask: np.ndarray, out: np.ndarray) -> None:
-    """Mass-conserving forward semi-Lagrangian (cloud-in-cell) remap of ``fields`` (k, n, n).
-
-    Each cell's content goes to its destination (``py, px``) split bilinearly among the
-    four surrounding cells that lie inside the disc (weights renormalised), so the total
-    of every field is conserved to round-off.
-    """
-    k, n, _ = fields.shape
+@nb.njit(cache=True, fastmath=True, inline="always")
+def _scatter_one(q: np.ndarray, yi_a: np.ndarray, xj_a: np.ndarray, mask: np.ndarray, out: np.ndarray) -> None:
+    n = q.shape[0]
     out[:] = 0.0
     for i in range(n):
         for j in range(n):
             if not mask[i, j]:
                 continue
-            yi = py[i, j]
-            xj = px[i, j]
+            v = q[i, j]
+            yi = yi_a[i, j]
+            xj = xj_a[i, j]
             i0 = int(math.floor(yi))
             j0 = int(math.floor(xj))
+            if i0 < 0 or j0 < 0 or i0 + 1 >= n or j0 + 1 >= n:
+                out[i, j] += v
+                continue
             fy = yi - i0
             fx = xj - j0
-            w00 = (1 - fy) * (1 - fx)
-            w01 = (1 - fy) * fx
-            w10 = fy * (1 - fx)
-            w11 = fy * fx
-            if i0 < 0 or j0 < 0 or i0 + 1 >= n or j0 + 1 >= n:
-                for f in range(k):
-                    out[f, i, j] += fields[f, i, j]
-                continue
-            if not mask[i0, j0]:
-                w00 = 0.0
-            if not mask[i0, j0 + 1]:
-                w01 = 0.0
-            if not mask[i0 + 1, j0]:
-                w10 = 0.0
-            if not mask[i0 + 1, j0 + 1]:
-                w11 = 0.0
+            w00 = (1 - fy) * (1 - fx) if mask[i0, j0] else 0.0
+            w01 = (1 - fy) * fx if mask[i0, j0 + 1] else 0.0
+            w10 = fy * (1 - fx) if mask[i0 + 1, j0] else 0.0
+            w11 = fy * fx if mask[i0 + 1, j0 + 1] else 0.0
             ws = w00 + w01 + w10 + w11
             if ws <= 1e-12:
-                for f in range(k):
-                    out[f, i, j] += fields[f, i, j]
+                out[i, j] += v
                 continue
-            inv = 1.0 / ws
-            w00 *= inv
-            w01 *= inv
-            w10 *= inv
-            w11 *= inv
-            for f in range(k):
-                q = fields[f, i, j]
-                out[f, i0, j0] += w00 * q
-                out[f, i0, j0 + 1] += w01 * q
-                out[f, i0 + 1, j0] += w10 * q
-                out[f, i0 + 1, j0 + 1] += w11 * q
+            v = v / ws
+            out[i0, j0] += w00 * v
+            out[i0, j0 + 1] += w01 * v
+            out[i0 + 1, j0] += w10 * v
+            out[i0 + 1, j0 + 1] += w11 * v
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, parallel=True)
+def scatter(fields: np.ndarray, py: np.ndarray, px: np.ndarray, idx: np.ndarray, which: np.ndarray,
+            mask: np.ndarray, out: np.ndarray) -> None:
+    """Mass-conserving forward semi-Lagrangian (cloud-in-cell) remap of ``fields`` (k, n, n).
+
+    Only the fields ``idx`` are moved (the others in ``out`` are left as they are); field
+    ``idx[s]`` goes with the positions ``py[which[s]], px[which[s]]`` (``py, px``: (p, n, n)).
+    Each cell's content goes to its destination split bilinearly among the four
+    surrounding cells that lie inside the disc (weights renormalised), so the total of
+    every field is conserved to round-off.  Fields run in parallel, each by one thread.
+    """
+    for s in nb.prange(idx.size):
+        f = idx[s]
+        w = which[s]
+        _scatter_one(fields[f], py[w], px[w], mask, out[f])
+
+
+@nb.njit(cache=True, fastmath=True, parallel=True)
 def gather(fields: np.ndarray, py: np.ndarray, px: np.ndarray, mask: np.ndarray, out: np.ndarray) -> None:
     """Backward semi-Lagrangian step (Stam 1999): each cell takes the bilinear value at its
     departure point (``py, px``); unconditionally stable.  Cells outside the disc keep
     their value."""
     k, n, _ = fields.shape
-    for i in range(n):
+    for i in nb.prange(n):
         for j in range(n):
             if not mask[i, j]:
                 for f in range(k):
@@ -142,7 +144,7 @@ def gather(fields: np.ndarray, py: np.ndarray, px: np.ndarray, mask: np.ndarray,
                 out[f, i, j] = _bilinear(fields[f], py[i, j], px[i, j])
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, parallel=True)
 def smooth(a: np.ndarray, mask: np.ndarray, coef: float, out: np.ndarray) -> None:
     """Conservative 5-point diffusion step inside the disc: ``coef`` = D dt / h^2 (<= 0.25).
 
@@ -150,7 +152,7 @@ def smooth(a: np.ndarray, mask: np.ndarray, coef: float, out: np.ndarray) -> Non
     is conserved exactly.
     """
     n = a.shape[0]
-    for i in range(n):
+    for i in nb.prange(n):
         for j in range(n):
             if not mask[i, j]:
                 out[i, j] = a[i, j]
@@ -168,7 +170,7 @@ def smooth(a: np.ndarray, mask: np.ndarray, coef: float, out: np.ndarray) -> Non
             out[i, j] = c + coef * acc
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, parallel=True)
 def positions_from_coarse(du: np.ndarray, dv: np.ndarray, ratio_out: float, mask: np.ndarray,
                           rmax_cells: float, py: np.ndarray, px: np.ndarray) -> None:
     """Fine-grid trajectory end points from a coarse (m, m) displacement field.
@@ -181,7 +183,7 @@ def positions_from_coarse(du: np.ndarray, dv: np.ndarray, ratio_out: float, mask
     m = du.shape[0]
     ratio = m / n
     rmax = 1.0 - rmax_cells * 2.0 / n
-    for i in range(n):
+    for i in nb.prange(n):
         ci = (i + 0.5) * ratio - 0.5
         for j in range(n):
             if not mask[i, j]:
@@ -196,7 +198,7 @@ def positions_from_coarse(du: np.ndarray, dv: np.ndarray, ratio_out: float, mask
             px[i, j] = xj
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, parallel=True)
 def foam_push(phi: np.ndarray, hx: float, hy: float, yield_head: float, mobility: float,
               weight: np.ndarray, up: np.ndarray) -> None:
     """Foam spreading velocity ``-mobility * grad(phi)`` shrunk by the yield (Bingham).
@@ -206,7 +208,7 @@ def foam_push(phi: np.ndarray, hx: float, hy: float, yield_head: float, mobility
     at the grid edge; ``weight`` is the wall (Brinkman) factor.  Writes ``up`` (2, m, m).
     """
     m = phi.shape[0]
-    for i in range(m):
+    for i in nb.prange(m):
         im = max(i - 1, 0)
         ip = min(i + 1, m - 1)
         for j in range(m):
@@ -222,3 +224,14 @@ def foam_push(phi: np.ndarray, hx: float, hy: float, yield_head: float, mobility
             s = -(1.0 - yield_head / mag) * mobility * weight[i, j]
             up[0, i, j] = gx * s
             up[1, i, j] = gy * s
+
+
+@nb.njit(cache=True, fastmath=True, parallel=True)
+def coarsen(fine: np.ndarray, idx: np.ndarray, out: np.ndarray) -> None:
+    """2 x 2 block means of the fields ``idx`` of ``fine`` (k, 2m, 2m) into ``out`` (>= k, m, m)."""
+    m = out.shape[1]
+    for i in nb.prange(m):
+        for f in idx:
+            for j in range(m):
+                out[f, i, j] = 0.25 * ((fine[f, 2 * i, 2 * j] + fine[f, 2 * i, 2 * j + 1])
+                                       + (fine[f, 2 * i + 1, 2 * j] + fine[f, 2 * i + 1, 2 * j + 1]))

@@ -316,7 +316,8 @@ def _schedule(program: PourProgram, dt: float, settle: float, cup: Cup, pitcher:
     ts = np.clip(t - t_fall, t0, t1)
     s0 = program.at(ts)
     spx, spy = np.interp(ts, program.t, gx), np.interp(ts, program.t, gy)
-    imp = stream_impact(s0["x"], s0["y"], s0["height"], flow, spx, spy, exit_v)
+    # the direction the pitcher faced when the landing milk left the lip
+    imp = stream_impact(s0["x"], s0["y"], s0["height"], flow, spx, spy, exit_v, program.pour_vectors(ts))
     lvx = np.gradient(imp.x, t) if t.size > 1 else np.zeros_like(t)
     lvy = np.gradient(imp.y, t) if t.size > 1 else np.zeros_like(t)
     dive = dive_fraction(np.maximum(flow, 1e-3), imp.speed)
@@ -368,6 +369,12 @@ def pitcher_tilts(pitcher: Pitcher, flow: np.ndarray, fill_ml: np.ndarray, t: np
 
 
 # --------------------------------------------------------------------------- simulator
+def _default_threads() -> int:
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
 FrameCallback = Callable[["SurfaceSim", float], None]
 
 
@@ -383,6 +390,7 @@ class SurfaceSim:
         pitcher_ml: float = 250.0,
         dt: float = 0.03,
         settle: float = 0.5,
+        threads: int | None = None,
     ) -> None:
         if not isinstance(n, (int, np.integer)) or n < 32 or n % 2 or n > 2048:
             raise InputError(f"grid size must be an even integer between 32 and 2048, got {n!r} (256 is the default)")
@@ -390,6 +398,11 @@ class SurfaceSim:
             raise InputError(f"time step {dt} s must be between 0.001 and 0.04 s")
         if not (math.isfinite(pitcher_ml) and pitcher_ml > 0):
             raise InputError(f"pitcher fill must be a positive number of ml, got {pitcher_ml}")
+        if threads is not None and not (isinstance(threads, (int, np.integer)) and 1 <= threads <= 1024):
+            raise InputError(f"threads must be a positive integer or None (all cores), got {threads!r}")
+        #: worker threads of the kernels and the DCTs (None: numba's default, all cores);
+        #: the result does not depend on it (see lattebot.latte._kernels)
+        self.threads = None if threads is None else int(threads)
         self.n = int(n)
         self.m = self.n // 2
         self.params = params or SurfaceParams()
@@ -410,6 +423,7 @@ class SurfaceSim:
         # Brinkman weight: 1 inside, 0 beyond the wall, smooth over ~1.5 coarse cells
         self.mask_c = np.clip((1.0 - rc) / (3.0 / m), 0.0, 1.0)
         self._ones_c = np.ones((m, m), dtype=np.bool_)
+        self._workers = min(self.threads, _default_threads()) if self.threads is not None else _default_threads()
         self._disc_c = rc < 1.0
         self._idx_c = np.meshgrid(np.arange(m, dtype=float), np.arange(m, dtype=float), indexing="ij")
         kk = np.arange(m)
@@ -422,6 +436,11 @@ class SurfaceSim:
         self._fc[npop][self.mask] = 1.0
         self.crema = self._fc[npop]
         self._scratch = np.empty((npop + 1, n, n))
+        self._hp = np.empty((npop, m, m))
+        # fields that hold anything: a population no pour has reached yet is exactly zero
+        # and stays so, so its advection is skipped (the crema is always there)
+        self._active = np.zeros(npop + 1, dtype=np.bool_)
+        self._active[npop] = True
         self._pop = 0  # population the stream's foam goes to now
         self.milk = np.zeros((m, m))  # on the coarse grid: it is smooth
         self.w = np.zeros((2, m, m))
@@ -464,10 +483,10 @@ class SurfaceSim:
 
     # ------------------------------------------------------------------ spectral tools
     def _dct(self, a: np.ndarray) -> np.ndarray:
-        return sfft.dctn(a, type=2, norm="ortho")
+        return sfft.dctn(a, type=2, norm="ortho", workers=self._workers)
 
     def _idct(self, a: np.ndarray) -> np.ndarray:
-        return sfft.idctn(a, type=2, norm="ortho")
+        return sfft.idctn(a, type=2, norm="ortho", workers=self._workers)
 
     @staticmethod
     def _ddx(a: np.ndarray, h: float, odd: bool) -> np.ndarray:
@@ -561,8 +580,10 @@ class SurfaceSim:
         p = self.params
         m = self.m
         npop = self._fc.shape[0] - 1
-        hp = self._fc[:npop].reshape(npop, m, 2, m, 2).mean(axis=(2, 4))
-        fc = hp.sum(axis=0)
+        hp = self._hp
+        act = np.flatnonzero(self._active[:npop])
+        _kernels.coarsen(self._fc, act, hp)
+        fc = hp[act].sum(axis=0)
         phi = self._smooth_c(0.5 * fc * fc, p.push_length)
         _kernels.foam_push(phi, hx, hy, p.foam_yield_head, p.foam_mobility, self.mask_c, self.up)
         self._rep = None
@@ -570,13 +591,15 @@ class SurfaceSim:
             # disjoining pressure of the coffee film between two foam rafts of different
             # pours: each population is pushed away from the others (equal and opposite),
             # so the film between them keeps about seam_length of width
-            cov = [self._smooth_c(1.0 - np.exp(-hp[i] / p.visible_thickness), p.seam_length) for i in range(npop)]
+            # an empty population has no cover and no weight (exactly 0), so it is skipped
+            cov = [self._smooth_c(1.0 - np.exp(-hp[i] / p.visible_thickness), p.seam_length) if i in act
+                   else np.zeros((m, m)) for i in range(npop)]
             total = sum(cov)
             k = -p.seam_pressure * p.seam_length * self.mask_c
             rep = [(k * self._ddx(total - c, hx, False), k * self._ddy(total - c, hy, False)) for c in cov]
             if p.seam_conserve:
                 # remove the cover-weighted mean repulsion: only relative motion remains
-                wts = [1.0 - np.exp(-hp[i] / p.visible_thickness) for i in range(npop)]
+                wts = [1.0 - np.exp(-hp[i] / p.visible_thickness) if i in act else 0.0 for i in range(npop)]
                 ws = sum(wts) + 1e-6
                 mx = sum(w * r[0] for w, r in zip(wts, rep)) / ws
                 my = sum(w * r[1] for w, r in zip(wts, rep)) / ws
@@ -647,6 +670,7 @@ class SurfaceSim:
             if gs > 0 and float_vol > 0:
                 self._fc[self._pop, si, sj] += g * (float_vol / (gs * hx * hy))
                 self._has_foam = True
+                self._active[self._pop] = True
             if d > 0 and gs > 0 and self._has_foam:
                 # a plunging jet entrains the surface under its footprint (foam goes under)
                 take = g * (p.entrainment * d * q * dt * ML / (gs * hx * hy))
@@ -674,20 +698,27 @@ class SurfaceSim:
         # foam and crema: forward, mass-conserving, on the fine grid; with two foam
         # populations each moves with the common velocity plus its film repulsion
         rep = getattr(self, "_rep", None)
+        act = np.flatnonzero(self._active)
         if rep is None:
+            # one set of trajectories for every field
+            py = np.empty((1, n, n))
+            px = np.empty((1, n, n))
             _kernels.departure(uc, vc, 1.0, self._ones_c, 0.0, cpy, cpx)
-            _kernels.positions_from_coarse(cpx - jj, cpy - ii, n / m, self.mask, 0.75, py, px)
-            _kernels.scatter(self._fc, py, px, self.mask, out)
+            _kernels.positions_from_coarse(cpx - jj, cpy - ii, n / m, self.mask, 0.75, py[0], px[0])
+            which = np.zeros(act.size, dtype=np.int64)
         else:
-            for f in range(len(rep) + 1):
+            py = np.empty((act.size, n, n))
+            px = np.empty((act.size, n, n))
+            for s, f in enumerate(act):
                 if f == len(rep):  # the crema moves with the common velocity
                     _kernels.departure(uc, vc, 1.0, self._ones_c, 0.0, cpy, cpx)
                 else:
                     _kernels.departure(uc + rep[f][0] * sx, vc + rep[f][1] * sy, 1.0, self._ones_c, 0.0, cpy, cpx)
-                _kernels.positions_from_coarse(cpx - jj, cpy - ii, n / m, self.mask, 0.75, py, px)
-                _kernels.scatter(self._fc[f:f + 1], py, px, self.mask, out[f:f + 1])
+                _kernels.positions_from_coarse(cpx - jj, cpy - ii, n / m, self.mask, 0.75, py[s], px[s])
+            which = np.arange(act.size, dtype=np.int64)
+        _kernels.scatter(self._fc, py, px, act.astype(np.int64), which, self.mask, out)
         # conservative 5-point smoothing (sub-grid dispersion; also removes splat noise)
-        for f in range(self._fc.shape[0]):
+        for f in act:
             _kernels.smooth(out[f], self.mask, p.foam_dispersion, self._fc[f])
         # a new floating pour starts a new foam population: the foam already on the
         # surface has left the stream and set (its yield stress and skin have developed)
@@ -741,6 +772,17 @@ class SurfaceSim:
         if not isinstance(program, PourProgram):
             raise InputError(f"expected a PourProgram, got {type(program).__name__}")
         sc = _schedule(program, self.dt, self.settle, self.cup, self.pitcher, self.pitcher_ml)
+        import numba
+
+        previous = numba.get_num_threads()
+        numba.set_num_threads(self._workers)
+        try:
+            return self._run(program, sc, progress, on_frame, frame_interval)
+        finally:
+            numba.set_num_threads(previous)
+
+    def _run(self, program: PourProgram, sc: _Schedule, progress: bool, on_frame: FrameCallback | None,
+             frame_interval: float) -> SurfaceResult:
         steps = range(sc.t.size)
         bar = None
         if progress:
@@ -754,7 +796,8 @@ class SurfaceSim:
             r_new = float(sc.surf_r[k])
             tilt_new = float(sc.tilt[k])
             area_ratio = (self.radius**2 / math.cos(self.tilt)) / (r_new**2 / math.cos(tilt_new))
-            self._fc *= area_ratio
+            for f in np.flatnonzero(self._active):
+                self._fc[f] *= area_ratio
             self.radius, self.tilt = r_new, tilt_new
             dived += sc.flow[k] * sc.dive[k] * self.dt
             self.bulk_milk = dived / max(sc.cup_ml[k], 1e-9)

@@ -46,6 +46,10 @@ def _interp_rows(x: float, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- pitcher
+#: head tables by pitcher body (radius, height), shared by every Pitcher of that shape
+_HEAD_TABLES: dict[tuple[float, float], dict] = {}
+
+
 @dataclass(frozen=True)
 class Pitcher:
     """A cylindrical milk pitcher with a rectangular spout lip at the rim.
@@ -81,6 +85,13 @@ class Pitcher:
         return np.sum(np.clip(col, 0.0, self.height) * chord, axis=-1)
 
     def _build_table(self) -> None:
+        # the table depends only on the body's shape; every simulation builds a Pitcher, so
+        # the (deterministic, ~1 s) table is computed once per shape and process
+        key = (self.radius, self.height)
+        cached = _HEAD_TABLES.get(key)
+        if cached is not None:
+            self._table.update(cached)
+            return
         tilts = np.radians(np.linspace(0.0, 88.0, 177))
         vols = np.linspace(0.0, self.capacity_ml * ML, 180)
         head = np.empty((tilts.size, vols.size))
@@ -92,7 +103,10 @@ class Pitcher:
             v = self._volume_below(zs, th)
             v = np.maximum.accumulate(v + np.arange(v.size) * 1e-15)
             head[i] = np.interp(vols, v, zs) - z_lip
+        for arr in (tilts, vols, head):
+            arr.setflags(write=False)
         self._table.update(tilts=tilts, vols=vols, head=head)
+        _HEAD_TABLES[key] = dict(self._table)
 
     def head(self, tilt_deg: float, milk_ml: float) -> float:
         """Height (m) of the milk surface above the spout lip; negative means no outflow.

@@ -2,10 +2,16 @@
 
 Frame (the *cup frame*): origin at the centre of the liquid surface at the start of the
 pour, z up, +y from the cup centre toward the pitcher at the start.  Units: metres,
-seconds, ml/s for ``flow`` and degrees for ``cup_tilt``.  Samples must be 50 Hz or finer.
+seconds, ml/s for ``flow`` and degrees for ``cup_tilt`` and ``pour_dir``.  Samples must be
+50 Hz or finer.
+
+``pour_dir`` is the direction in the cup's x-y plane in which the milk leaves the spout's
+lip (the way the pitcher faces), in degrees counter-clockwise from +x: -90 (the default)
+pours along -y, away from a pitcher standing on the +y side; 0 pours along +x.  Between
+samples it is interpolated the short way round.
 
 CSV form: a header with exactly the columns ``t,x,y,height,flow`` and optionally
-``cup_tilt``, then one row per sample.
+``cup_tilt`` and ``pour_dir``, then one row per sample.
 """
 
 from __future__ import annotations
@@ -21,7 +27,9 @@ import numpy as np
 from lattebot.errors import InputError, read_user_text
 
 REQUIRED_COLUMNS: tuple[str, ...] = ("t", "x", "y", "height", "flow")
-OPTIONAL_COLUMNS: tuple[str, ...] = ("cup_tilt",)
+OPTIONAL_COLUMNS: tuple[str, ...] = ("cup_tilt", "pour_dir")
+#: Default pour direction (deg counter-clockwise from +x): along -y.
+DEFAULT_POUR_DIR: float = -90.0
 #: Coarsest sample spacing accepted (s): 50 Hz, with a little slack for rounding.
 MAX_SAMPLE_DT: float = 0.02 + 1e-6
 #: Longest pour accepted (s); a latte pours in 8-15 s, so anything longer is a mistake.
@@ -49,6 +57,7 @@ class PourSample:
     height: float
     flow: float
     cup_tilt: float = 0.0
+    pour_dir: float = DEFAULT_POUR_DIR
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,7 +65,8 @@ class PourProgram:
     """A validated, timed pour in the cup frame (see module docstring).
 
     All arrays are 1-D float64 of equal length, ``t`` strictly increasing with steps of at
-    most 20 ms.  ``has_tilt`` records whether the ``cup_tilt`` column was given.
+    most 20 ms.  ``has_tilt`` records whether the ``cup_tilt`` column was given, ``has_dir``
+    whether ``pour_dir`` was (default: along -y everywhere).
     """
 
     t: np.ndarray
@@ -66,8 +76,14 @@ class PourProgram:
     flow: np.ndarray
     cup_tilt: np.ndarray
     has_tilt: bool = False
+    pour_dir: np.ndarray | None = None
+    has_dir: bool | None = None
 
     def __post_init__(self) -> None:
+        if self.has_dir is None:
+            object.__setattr__(self, "has_dir", self.pour_dir is not None)
+        if self.pour_dir is None:
+            object.__setattr__(self, "pour_dir", np.full(np.shape(self.t), DEFAULT_POUR_DIR))
         cols = {}
         for name in REQUIRED_COLUMNS + OPTIONAL_COLUMNS:
             try:
@@ -89,6 +105,8 @@ class PourProgram:
         if has_tilt is None:
             has_tilt = any(s.cup_tilt != 0.0 for s in samples)
         return cls(
+            pour_dir=np.array([s.pour_dir for s in samples]),
+            has_dir=any(s.pour_dir != DEFAULT_POUR_DIR for s in samples),
             t=np.array([s.t for s in samples]),
             x=np.array([s.x for s in samples]),
             y=np.array([s.y for s in samples]),
@@ -115,15 +133,33 @@ class PourProgram:
     def at(self, times: np.ndarray | float) -> dict[str, np.ndarray]:
         """Linearly interpolated state at ``times`` (s); clamps outside the program."""
         tt = np.asarray(times, dtype=np.float64)
-        return {
+        out = {
             name: np.interp(tt, self.t, getattr(self, name))
             for name in ("x", "y", "height", "flow", "cup_tilt")
         }
+        # the short way round between samples
+        out["pour_dir"] = np.degrees(np.interp(tt, self.t, np.unwrap(np.radians(self.pour_dir))))
+        return out
+
+    def pour_vectors(self, times: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vector (x, y components) of the pour direction at ``times`` (s)."""
+        a = np.radians(self.at(times)["pour_dir"])
+        return np.cos(a), np.sin(a)
+
+    def rotated(self, degrees: float) -> "PourProgram":
+        """The same pour turned by ``degrees`` counter-clockwise about the cup's centre (z axis):
+        the spout's path and the pour direction turn together, as if the robot stood elsewhere."""
+        if not math.isfinite(degrees):
+            raise InputError(f"rotation must be a finite number of degrees, got {degrees}")
+        c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+        d = (self.pour_dir + degrees + 180.0) % 360.0 - 180.0
+        return PourProgram(t=self.t, x=c * self.x - s * self.y, y=s * self.x + c * self.y, height=self.height,
+                           flow=self.flow, cup_tilt=self.cup_tilt, has_tilt=self.has_tilt, pour_dir=d, has_dir=True)
 
     # ----------------------------------------------------------------- CSV
     def to_csv(self, path: str | Path | None = None) -> str:
         """Write the program as CSV (to ``path`` if given) and return the text."""
-        names = list(REQUIRED_COLUMNS) + (["cup_tilt"] if self.has_tilt else [])
+        names = list(REQUIRED_COLUMNS) + (["cup_tilt"] if self.has_tilt else []) + (["pour_dir"] if self.has_dir else [])
         buf = io.StringIO()
         buf.write(",".join(names) + "\n")
         data = np.column_stack([getattr(self, n) for n in names])
@@ -140,7 +176,7 @@ class PourProgram:
 
     @classmethod
     def from_csv_text(cls, text: str, source: str = "pour program") -> "PourProgram":
-        """Parse CSV text with the header ``t,x,y,height,flow[,cup_tilt]``."""
+        """Parse CSV text with the header ``t,x,y,height,flow[,cup_tilt][,pour_dir]``."""
         try:
             rows = list(csv.reader(io.StringIO(text, newline="")))
         except csv.Error as exc:
@@ -163,8 +199,8 @@ class PourProgram:
         if problems:
             raise InputError(
                 f"{source}: bad header {','.join(header)!r}: {'; '.join(problems)}. "
-                "The header must be exactly 't,x,y,height,flow' with an optional ',cup_tilt' "
-                "(t in s, x/y/height in m, flow in ml/s, cup_tilt in deg)"
+                "The header must be exactly 't,x,y,height,flow' with optional ',cup_tilt' and ',pour_dir' "
+                "(t in s, x/y/height in m, flow in ml/s, cup_tilt and pour_dir in deg)"
             )
         if len(rows) < 3:
             raise InputError(f"{source} has {len(rows) - 1} sample row(s); a pour needs at least 2")
@@ -201,6 +237,7 @@ class PourProgram:
             flow=np.array(values["flow"]),
             cup_tilt=np.array(values["cup_tilt"]) if has_tilt else np.zeros(len(values["t"])),
             has_tilt=has_tilt,
+            pour_dir=np.array(values["pour_dir"]) if "pour_dir" in header else None,
         )
 
     @classmethod
@@ -257,6 +294,7 @@ def _validate(c: dict[str, np.ndarray]) -> None:
         ("x", np.abs(c["x"]) > MAX_OFFSET, f"|x| must be <= {MAX_OFFSET} m (metres, not mm?)"),
         ("y", np.abs(c["y"]) > MAX_OFFSET, f"|y| must be <= {MAX_OFFSET} m (metres, not mm?)"),
         ("cup_tilt", np.abs(c["cup_tilt"]) > MAX_TILT, f"|cup_tilt| must be <= {MAX_TILT:g} deg"),
+        ("pour_dir", np.abs(c["pour_dir"]) > 360.0, "pour_dir must be within -360..360 deg (counter-clockwise from +x; -90 pours along -y)"),
     )
     for name, mask, rule in checks:
         bad = np.flatnonzero(mask)
@@ -276,4 +314,5 @@ def resample(program: PourProgram, rate_hz: float = 100.0) -> PourProgram:
     if t[-1] < program.t[-1] - 1e-9:
         t = np.append(t, program.t[-1])
     s = program.at(t)
-    return PourProgram(t=t, x=s["x"], y=s["y"], height=s["height"], flow=s["flow"], cup_tilt=s["cup_tilt"], has_tilt=program.has_tilt)
+    return PourProgram(t=t, x=s["x"], y=s["y"], height=s["height"], flow=s["flow"], cup_tilt=s["cup_tilt"],
+                       has_tilt=program.has_tilt, pour_dir=s["pour_dir"], has_dir=program.has_dir)
