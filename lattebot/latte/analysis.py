@@ -6,6 +6,7 @@ frame) with the grid's cell size in metres, and return lengths in metres.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,3 +140,91 @@ def chevron_orientation(cover: np.ndarray, pixel: float, inner: float = 2e-3, re
     both = right | left
     across = float((np.sum(gy[both] ** 2) - np.sum(gx[both] ** 2)) / den)
     return float(num / den), across
+
+
+@dataclass(frozen=True)
+class LineFidelity:
+    """How well a white line follows a drawing (lengths in m).
+
+    Measured across the line at every drawing point (spacing ``step``): along the drawing's
+    normal, the white run nearest the drawing point; ``offset`` is the mean distance from
+    the drawing to that run's middle (the white line's centreline), ``width`` the median run
+    length, ``coverage`` the share of drawing points with a white run within ``reach``,
+    ``stray`` the share of the white area farther than ``reach`` from the drawing.
+    """
+
+    offset: float
+    width: float
+    coverage: float
+    stray: float
+
+
+def line_fidelity(white: np.ndarray, pixel: float, strokes: list[np.ndarray], reach: float = 8e-3,
+                  step: float = 1e-3) -> LineFidelity:
+    """Compare a white mask (index [i, j] = y, x ascending, centred grid of cell ``pixel`` m)
+    with a drawing: ``strokes`` of (k, 2) points (m, cup frame).  See :class:`LineFidelity`."""
+    white = np.asarray(white, dtype=bool)
+    n0, n1 = white.shape
+    offsets: list[float] = []
+    widths: list[float] = []
+    total = 0
+    near = np.zeros_like(white)
+    ds = min(pixel / 2.0, step)
+    s_axis = np.arange(-3 * reach, 3 * reach + 0.5 * ds, ds)  # search wide so a run's far edge is found
+    for stroke in strokes:
+        pts = np.asarray(stroke, dtype=float)
+        if len(pts) < 2:
+            continue
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(seg)])
+        if arc[-1] <= 0:
+            continue
+        u = np.linspace(0.0, arc[-1], max(int(arc[-1] / step), 1) + 1)
+        px = np.interp(u, arc, pts[:, 0])
+        py = np.interp(u, arc, pts[:, 1])
+        tx, ty = np.gradient(px), np.gradient(py)
+        norm = np.hypot(tx, ty) + 1e-15
+        nx, ny = -ty / norm, tx / norm
+        for x0, y0, ux, uy in zip(px, py, nx, ny):
+            total += 1
+            xs = x0 + s_axis * ux
+            ys = y0 + s_axis * uy
+            jj = np.round(xs / pixel + n1 / 2 - 0.5).astype(int)
+            ii = np.round(ys / pixel + n0 / 2 - 0.5).astype(int)
+            ok = (ii >= 0) & (ii < n0) & (jj >= 0) & (jj < n1)
+            prof = np.zeros(s_axis.size, dtype=bool)
+            prof[ok] = white[ii[ok], jj[ok]]
+            if not prof.any():
+                continue
+            lab, k = ndimage.label(prof)
+            best = None
+            for r in range(1, k + 1):
+                idx = np.flatnonzero(lab == r)
+                d = 0.0 if s_axis[idx[0]] <= 0 <= s_axis[idx[-1]] else min(abs(s_axis[idx[0]]), abs(s_axis[idx[-1]]))
+                if best is None or d < best[0]:
+                    best = (d, idx)
+            if best[0] > reach:
+                continue
+            idx = best[1]
+            lo, hi = s_axis[idx[0]] - 0.5 * ds, s_axis[idx[-1]] + 0.5 * ds
+            offsets.append(abs(0.5 * (lo + hi)))
+            widths.append(hi - lo)
+        # white within reach of the drawing
+        for x0, y0 in zip(px, py):
+            r = int(math.ceil(reach / pixel))
+            ci = int(round(y0 / pixel + n0 / 2 - 0.5))
+            cj = int(round(x0 / pixel + n1 / 2 - 0.5))
+            i0, i1 = max(ci - r, 0), min(ci + r + 1, n0)
+            j0, j1 = max(cj - r, 0), min(cj + r + 1, n1)
+            if i0 >= i1 or j0 >= j1:
+                continue
+            yy = (np.arange(i0, i1) + 0.5 - n0 / 2) * pixel - y0
+            xx = (np.arange(j0, j1) + 0.5 - n1 / 2) * pixel - x0
+            near[i0:i1, j0:j1] |= (yy[:, None] ** 2 + xx[None, :] ** 2) <= reach * reach
+    if total == 0:
+        raise ValueError("line_fidelity needs a drawing with at least one stroke of positive length")
+    area = white.sum()
+    stray = float((white & ~near).sum() / area) if area else 0.0
+    if not offsets:
+        return LineFidelity(float("nan"), 0.0, 0.0, stray)
+    return LineFidelity(float(np.mean(offsets)), float(np.median(widths)), len(offsets) / total, stray)

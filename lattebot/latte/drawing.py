@@ -8,7 +8,21 @@ Input
   groups included.  SVG's y axis points down; the drawing is poured upright as seen in
   latte.png (+y up).
 * Polyline text file: one point per line, ``x y`` or ``x,y`` (any unit, y up); a blank
-  line starts a new stroke; ``#`` starts a comment.
+  line starts a new stroke; ``#`` starts a comment.  Always a line drawing.
+
+Fill and stroke
+---------------
+SVG paint maps to the pour like this (``fill`` and ``stroke`` as attributes or in
+``style``, inherited from groups; SVG's default is ``fill: black``, ``stroke: none``):
+
+* an element with a ``stroke`` (not ``none``), or with ``fill="none"``, is a *line*: the
+  stream follows its path once, at the drawing flow and speed;
+* an element that is filled (any fill but ``none``) and closed (``polygon``, ``rect``,
+  ``circle``, ``ellipse``, or a path whose subpaths close) is a *filled shape*: its
+  interior (even-odd rule over all its subpaths) is poured as parallel lines
+  ``hatch_spacing`` apart, close enough to merge into one white area, then its outline is
+  poured as a line so its edge is crisp.  A filled shape that is also stroked gets both;
+* ``fill="none" stroke="none"`` draws nothing.
 
 Pouring
 -------
@@ -267,25 +281,57 @@ def _float_attr(el: ET.Element, name: str, default: float = 0.0) -> float:
 
 def svg_strokes(text: str) -> list[Stroke]:
     """All strokes of an SVG document, in SVG coordinates with transforms applied."""
+    return list(svg_drawing(text))
+
+
+class Drawing(list):
+    """Strokes of a drawing (a list of (k, 2) arrays), with ``region[k]``: -1 for a line, or
+    the id of the filled shape stroke ``k`` bounds (strokes sharing an id are one region,
+    even-odd), and ``outline[k]``: whether a filled stroke is also poured as a line."""
+
+    def __init__(self, strokes=(), region=None, outline=None) -> None:
+        super().__init__(strokes)
+        self.region = list(region) if region is not None else [-1] * len(self)
+        self.outline = list(outline) if outline is not None else [True] * len(self)
+
+
+def _paint(el: ET.Element, inherited: dict[str, str]) -> dict[str, str]:
+    paint = dict(inherited)
+    for key in ("fill", "stroke"):
+        if el.get(key) is not None:
+            paint[key] = el.get(key, "").strip().lower()
+    for item in (el.get("style") or "").split(";"):
+        if ":" in item:
+            k, v = item.split(":", 1)
+            if k.strip().lower() in ("fill", "stroke"):
+                paint[k.strip().lower()] = v.strip().lower()
+    return paint
+
+
+def svg_drawing(text: str) -> Drawing:
+    """All strokes of an SVG document, in SVG coordinates with transforms applied, with how each
+    is poured (a line or the edge of a filled shape; see the module docstring)."""
+    # defusedxml, and no DTD at all: entity expansion and external entities cannot reach the
+    # parser, whatever the Python build's expat does.
     try:
-        # defusedxml, and no DTD at all: entity expansion and external entities cannot reach the
-        # parser, whatever the Python build's expat does.
         root = SafeET.fromstring(text, forbid_dtd=True)
     except ET.ParseError as exc:
         raise InputError(f"the SVG file is not well-formed XML: {exc}") from None
     except DefusedXmlException:
         raise InputError("the SVG file has a DTD or entity declarations, which are refused; "
                          "remove the <!DOCTYPE ...> (plain SVG needs none)") from None
-    out: list[Stroke] = []
-    count = [0, 0]  # elements, points
+    out = Drawing()
+    count = [0, 0, 0]  # elements, points, filled regions
 
-    def walk(el: ET.Element, mat: np.ndarray, depth: int = 1) -> None:
+    def walk(el: ET.Element, mat: np.ndarray, depth: int = 1, inherited: dict[str, str] | None = None) -> None:
         if depth > MAX_DEPTH:
             raise InputError(f"the SVG nests elements more than {MAX_DEPTH} deep (the cap, docs/limits.md); flatten its groups")
         count[0] += 1
         if count[0] > MAX_ELEMENTS:
             raise InputError(f"the SVG has more than {MAX_ELEMENTS:,} elements (the cap, docs/limits.md); simplify it")
         mat = mat @ _parse_transform(el.get("transform"))
+        # stroke "" = not given (SVG's default, none); an explicit "none" with fill="none" hides it
+        paint = _paint(el, inherited or {"fill": "black", "stroke": ""})
         tag = el.tag.split("}")[-1]
         strokes: list[Stroke] = []
         if tag == "path" and el.get("d"):
@@ -312,6 +358,15 @@ def svg_strokes(text: str) -> list[Stroke]:
             if rx > 0 and ry > 0:
                 t = np.linspace(0, 2 * math.pi, 65)
                 strokes = [np.column_stack([cx + rx * np.cos(t), cy + ry * np.sin(t)])]
+        closed = tag in ("polygon", "rect", "circle", "ellipse") or (
+            tag == "path" and bool(strokes) and all(len(st) > 2 and np.allclose(st[0], st[-1]) for st in strokes))
+        filled = paint["fill"] != "none" and closed
+        if paint["fill"] == "none" and paint["stroke"] == "none":
+            strokes = []
+        region = -1
+        if filled and strokes:
+            region = count[2]
+            count[2] += 1
         for s in strokes:
             _check_coordinates(s, "SVG coordinates")
             h = np.column_stack([s, np.ones(len(s))]) @ mat.T
@@ -320,8 +375,10 @@ def svg_strokes(text: str) -> list[Stroke]:
             if count[1] > MAX_POINTS:
                 raise InputError(f"the drawing has more than {MAX_POINTS:,} points (the cap, docs/limits.md); simplify it")
             out.append(h[:, :2])
+            out.region.append(region)
+            out.outline.append(True)
         for child in el:
-            walk(child, mat, depth + 1)
+            walk(child, mat, depth + 1, paint)
 
     walk(root, np.eye(3))
     return out
@@ -363,15 +420,17 @@ def polyline_strokes(text: str) -> list[Stroke]:
     return [s for s in strokes if len(s) >= 2]
 
 
-def load_strokes(path: str | Path) -> list[Stroke]:
-    """Read an SVG (``.svg``) or polyline text file; strokes in SVG orientation (y down)."""
+def load_strokes(path: str | Path) -> Drawing:
+    """Read an SVG (``.svg``) or polyline text file; strokes in SVG orientation (y down), with
+    how each is poured (:class:`Drawing`)."""
     if str(path).strip() == "":
         raise InputError("the file name is empty; give the path of a file")
     p = Path(path)
     text = read_user_text(p, "drawing file", "an .svg file or a polyline text file", max_bytes=MAX_FILE_BYTES)
     looks_svg = p.suffix.lower() == ".svg" or text.lstrip().startswith("<")
-    strokes = svg_strokes(text) if looks_svg else polyline_strokes(text)
-    strokes = [s for s in strokes if np.all(np.isfinite(s))]
+    raw = svg_drawing(text) if looks_svg else Drawing(polyline_strokes(text))
+    keep = [k for k, st in enumerate(raw) if np.all(np.isfinite(st))]
+    strokes = Drawing([raw[k] for k in keep], [raw.region[k] for k in keep], [raw.outline[k] for k in keep])
     if not strokes:
         kind = "SVG" if looks_svg else "polyline"
         raise InputError(f"{kind} file {p.name!r} contains no drawable path (need at least one line of 2+ points)")
@@ -385,14 +444,18 @@ class DrawingParams:
 
     base: BaseParams = BaseParams()
     switch_fill_ml: float = 185.0  #: cup volume when drawing starts (a thin line needs little milk)
-    fit: float = 0.62  #: drawing size as a share of the surface diameter at the start
-    height: float = 0.008  #: m: spout almost touching, so the line floats white
-    flow: float = 4.0  #: ml/s while drawing
-    speed: float = 0.04  #: m/s along the line
+    fit: float = 0.62  #: drawing size as a share of the surface diameter
+    height: float = 0.006  #: m: spout almost touching, so the line floats white
+    #: ml/s and m/s while drawing: a low, slow pour; the line's width grows as
+    #: sqrt(flow / speed) (1.5 ml/s at 6 cm/s: ~8 mm; 2 ml/s at 5 cm/s: ~11 mm, measured)
+    flow: float = 1.5
+    speed: float = 0.06  #: m/s along the line
     lift_height: float = 0.06  #: m between strokes
     travel_speed: float = 0.1  #: m/s between strokes (not pouring)
     max_volume_ml: float = 50.0  #: the drawing may pour at most this (the cup must hold it)
     resample: float = 0.0015  #: m: spacing of the path points
+    #: m: spacing of the lines that fill a filled shape (about a line's width, so they merge)
+    hatch_spacing: float = 0.005
 
 
 def _resample(stroke: np.ndarray, step: float) -> np.ndarray:
@@ -405,10 +468,67 @@ def _resample(stroke: np.ndarray, step: float) -> np.ndarray:
     return np.column_stack([np.interp(u, s, stroke[:, 0]), np.interp(u, s, stroke[:, 1])])
 
 
-def drawing_program(strokes: list[Stroke], params: DrawingParams = DrawingParams(), cup: Cup | None = None) -> PourProgram:
-    """Pour program drawing ``strokes`` (SVG orientation: y down) on the latte."""
+def _inside(x: np.ndarray, y: np.ndarray, rings: list[np.ndarray]) -> np.ndarray:
+    """Even-odd point-in-region test of points (x, y) against closed rings."""
+    inside = np.zeros(np.shape(x), dtype=bool)
+    for ring in rings:
+        x0, y0 = ring[:-1, 0], ring[:-1, 1]
+        x1, y1 = ring[1:, 0], ring[1:, 1]
+        for a, b, c, d in zip(x0, y0, x1, y1):
+            crosses = (b > y) != (d > y)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xc = a + (y - b) * (c - a) / (d - b)
+            inside ^= crosses & (x < xc)
+    return inside
+
+
+def hatch(rings: list[np.ndarray], spacing: float, inset: float) -> list[Stroke]:
+    """Parallel lines (along x, ``spacing`` apart) filling the even-odd region of closed
+    ``rings``, each end ``inset`` inside the edge; consecutive lines are joined into one
+    zig-zag stroke where the joining step stays inside the region."""
+    pts = np.vstack(rings)
+    y_lo, y_hi = pts[:, 1].min(), pts[:, 1].max()
+    count = int((y_hi - y_lo - 2 * inset) // spacing) + 1
+    if count < 1:
+        return []
+    start = 0.5 * (y_hi + y_lo) - 0.5 * (count - 1) * spacing
+    rows: list[list[tuple[float, float]]] = []
+    for k in range(count):
+        yk = start + k * spacing
+        xs = []
+        for ring in rings:
+            a, b = ring[:-1], ring[1:]
+            crosses = (a[:, 1] > yk) != (b[:, 1] > yk)
+            t = (yk - a[crosses, 1]) / (b[crosses, 1] - a[crosses, 1])
+            xs.extend(a[crosses, 0] + t * (b[crosses, 0] - a[crosses, 0]))
+        xs = sorted(xs)
+        segs = [(xs[i] + inset, xs[i + 1] - inset) for i in range(0, len(xs) - 1, 2) if xs[i + 1] - xs[i] > 2 * inset]
+        rows.append([(yk, a0, a1) for a0, a1 in segs])
+    out: list[Stroke] = []
+    current: list[tuple[float, float]] = []
+    forward = True
+    for row in rows:
+        for yk, a0, a1 in row:
+            seg = [(a0, yk), (a1, yk)] if forward else [(a1, yk), (a0, yk)]
+            if current:
+                mx, my = 0.5 * (current[-1][0] + seg[0][0]), 0.5 * (current[-1][1] + seg[0][1])
+                joined = abs(current[-1][1] - yk) <= 1.01 * spacing and bool(_inside(np.array([mx]), np.array([my]), rings)[0])
+                if not joined:
+                    out.append(np.array(current))
+                    current = []
+            current.extend(seg)
+            forward = not forward
+    if current:
+        out.append(np.array(current))
+    return out
+
+
+def drawing_paths(strokes: list[Stroke], params: DrawingParams = DrawingParams(),
+                  cup: Cup | None = None) -> tuple[list[Stroke], list[Stroke]]:
+    """The drawing in *normalised* surface coordinates (the surface is the unit disc), y up:
+    (the paths the stream follows, in order; the drawing's lines and outlines, to compare
+    with).  Multiply by the surface radius for metres."""
     p = params
-    cup = cup or Cup()
     if not strokes:
         raise InputError("nothing to draw: the drawing has no strokes")
     pts = np.vstack(strokes)
@@ -416,15 +536,44 @@ def drawing_program(strokes: list[Stroke], params: DrawingParams = DrawingParams
     size = float(np.max(hi - lo))
     if not size > 0:
         raise InputError("the drawing has zero size (all points coincide); draw at least a short line")
-    r_start = float(cup.radius_at(cup.level_at(p.switch_fill_ml)))
-    scale = p.fit * 2 * r_start / size
+    scale = p.fit * 2.0 / size
     centre = (lo + hi) / 2
-    cup_strokes = []
-    for s in strokes:
-        q = (s - centre) * scale
+    norm = []
+    for st in strokes:
+        q = (np.asarray(st, dtype=float) - centre) * scale
         q[:, 1] = -q[:, 1]  # SVG y down -> cup +y up (as seen in latte.png)
-        cup_strokes.append(_resample(q, p.resample))
-    length = sum(float(np.sum(np.linalg.norm(np.diff(s, axis=0), axis=1))) for s in cup_strokes)
+        norm.append(q)
+    region = list(getattr(strokes, "region", [-1] * len(strokes)))
+    paths: list[Stroke] = []
+    done: set[int] = set()
+    cup = cup or Cup()
+    r_ref = float(cup.radius_at(cup.level_at(p.switch_fill_ml)))  # hatch spacing holds at the start
+    for k, q in enumerate(norm):
+        rid = region[k]
+        if rid >= 0 and rid not in done:
+            done.add(rid)
+            rings = [norm[i] for i in range(len(norm)) if region[i] == rid]
+            paths.extend(hatch(rings, p.hatch_spacing / r_ref, 0.5 * p.hatch_spacing / r_ref))
+        paths.append(q)
+    return paths, norm
+
+
+def drawing_program(strokes: list[Stroke], params: DrawingParams = DrawingParams(), cup: Cup | None = None) -> PourProgram:
+    """Pour program drawing ``strokes`` (SVG orientation: y down) on the latte.
+
+    ``strokes`` may be a :class:`Drawing` (its filled shapes are hatched, see the module
+    docstring) or a plain list (a line drawing).  Each target point is placed at its
+    normalised position times the surface radius *when it is poured* (the surface of the
+    flared cup grows as it fills, and carries the foam outward with it), and the spout is
+    held back by the stream's forward throw (lip exit speed times fall time, along the pour
+    direction), so the milk lands on the drawing.
+    """
+    p = params
+    cup = cup or Cup()
+    paths, _ = drawing_paths(strokes, p, cup)
+    r_start = float(cup.radius_at(cup.level_at(p.switch_fill_ml)))
+    cup_paths = [_resample(q * r_start, p.resample) / r_start for q in paths]
+    length = sum(float(np.sum(np.linalg.norm(np.diff(q, axis=0), axis=1))) * r_start for q in cup_paths)
     speed = p.speed
     if length / speed * p.flow > p.max_volume_ml:
         speed = length * p.flow / p.max_volume_ml  # draw faster rather than overflow the cup
@@ -433,18 +582,26 @@ def drawing_program(strokes: list[Stroke], params: DrawingParams = DrawingParams
             f"the drawing is {length * 100:.0f} cm of line once fitted to the cup: too long to pour "
             f"(at most about {p.max_volume_ml * 0.25 / p.flow * 100:.0f} cm); simplify it"
         )
+    from lattebot.latte.pitcher import G, Pitcher
+
+    throw = Pitcher().exit_speed(p.flow) * math.sqrt(2.0 * p.height / G)  # m, along -y
+
+    def radius() -> float:
+        return float(cup.radius_at(cup.level_at(cup.espresso_ml + b.volume)))
+
     b = _Builder()
     _base(b, p.base, p.switch_fill_ml, cup)
     b.segment(0.3, height=p.lift_height, flow=0.0)
-    for s in cup_strokes:
-        x0, y0 = s[0]
-        dist = math.hypot(x0 - b.state["x"], y0 - b.state["y"])
-        b.segment(max(dist / p.travel_speed, 0.05), x=float(x0), y=float(y0), height=p.lift_height, flow=0.0)
+    for q in cup_paths:
+        x0, y0 = q[0] * radius()
+        dist = math.hypot(x0 - b.state["x"], y0 + throw - b.state["y"])
+        b.segment(max(dist / p.travel_speed, 0.05), x=float(x0), y=float(y0 + throw), height=p.lift_height, flow=0.0)
         b.segment(0.25, height=p.height, flow=0.0)
         b.segment(0.15, flow=p.flow)
-        for a, c in zip(s[:-1], s[1:]):
-            d = float(np.linalg.norm(c - a))
-            b.segment(max(d / speed, 0.01), x=float(c[0]), y=float(c[1]))
+        for a, c in zip(q[:-1], q[1:]):
+            r = radius()
+            d = float(np.linalg.norm(c - a)) * r
+            b.segment(max(d / speed, 0.01), x=float(c[0] * r), y=float(c[1] * r + throw))
         b.segment(0.1, flow=0.0)
         b.segment(0.2, height=p.lift_height)
     return b.program()

@@ -107,6 +107,7 @@ Physics (each term, with its source or assumption)
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -369,10 +370,25 @@ def pitcher_tilts(pitcher: Pitcher, flow: np.ndarray, fill_ml: np.ndarray, t: np
 
 
 # --------------------------------------------------------------------------- simulator
-def _default_threads() -> int:
+def _all_threads() -> int:
     import numba
 
     return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def _default_threads() -> int:
+    """Threads for a run that did not ask: all cores only if the machine has them free.
+
+    A parallel kernel waits for its slowest thread, so on an oversubscribed machine (load
+    average at or above the core count) a second thread costs far more than it gives
+    (measured: 5x slower at load 10 on 2 cores); the result's bits are the same either way.
+    """
+    cores = _all_threads()
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return cores
+    return cores if load < cores - 0.5 else 1
 
 
 FrameCallback = Callable[["SurfaceSim", float], None]
@@ -399,8 +415,9 @@ class SurfaceSim:
         if not (math.isfinite(pitcher_ml) and pitcher_ml > 0):
             raise InputError(f"pitcher fill must be a positive number of ml, got {pitcher_ml}")
         if threads is not None and not (isinstance(threads, (int, np.integer)) and 1 <= threads <= 1024):
-            raise InputError(f"threads must be a positive integer or None (all cores), got {threads!r}")
-        #: worker threads of the kernels and the DCTs (None: numba's default, all cores);
+            raise InputError(f"threads must be a positive integer or None (all free cores), got {threads!r}")
+        #: worker threads of the kernels and the DCTs (None: all cores when the machine's load
+        #: average leaves them free, else 1);
         #: the result does not depend on it (see lattebot.latte._kernels)
         self.threads = None if threads is None else int(threads)
         self.n = int(n)
@@ -423,7 +440,7 @@ class SurfaceSim:
         # Brinkman weight: 1 inside, 0 beyond the wall, smooth over ~1.5 coarse cells
         self.mask_c = np.clip((1.0 - rc) / (3.0 / m), 0.0, 1.0)
         self._ones_c = np.ones((m, m), dtype=np.bool_)
-        self._workers = min(self.threads, _default_threads()) if self.threads is not None else _default_threads()
+        self._workers = min(self.threads, _all_threads()) if self.threads is not None else _default_threads()
         self._disc_c = rc < 1.0
         self._idx_c = np.meshgrid(np.arange(m, dtype=float), np.arange(m, dtype=float), indexing="ij")
         kk = np.arange(m)
