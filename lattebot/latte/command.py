@@ -11,7 +11,7 @@ import argparse
 import sys
 
 from lattebot.errors import InputError
-from lattebot.arguments import integer
+from lattebot.arguments import integer, real
 from lattebot.latte.patterns import PATTERNS
 
 #: ``--grid`` range (docs/limits.md): 2048 took five minutes for one latte.
@@ -20,7 +20,7 @@ GRID_RANGE = (32, 1024)
 DESCRIPTION = """\
 Simulate pouring a latte and write latte.png, foam.npy, latte.json, pour.csv (and
 pour.mp4 when imageio-ffmpeg is installed) into --out.  Pour a named pattern, your own
-pour program (CSV with columns t,x,y,height,flow[,cup_tilt]; cup frame, m, s, ml/s, deg;
+pour program (CSV with columns t,x,y,height,flow[,cup_tilt][,pour_dir]; cup frame, m, s, ml/s, deg;
 50 Hz or finer), or a line drawing from an SVG or polyline file."""
 
 
@@ -36,6 +36,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--grid", type=integer, default=256, metavar="N",
                    help=f"surface grid size N x N, even, {GRID_RANGE[0]}..{GRID_RANGE[1]} (default 256; the run time "
                         "grows about as N^3: 512 takes about 8 times as long as 256)")
+    p.add_argument("--turn", type=real, default=0.0, metavar="DEG",
+                   help="pour from another side: turn the whole pour (path and pour direction) by DEG degrees "
+                        "counter-clockwise about the cup's centre (default 0: poured along -y; 90 pours along +x)")
     p.add_argument("--image-size", type=integer, default=720, metavar="PX", help="latte.png size in pixels (>= 512)")
     vid = p.add_mutually_exclusive_group()
     vid.add_argument("--video", dest="video", action="store_true", default=None, help="require pour.mp4")
@@ -71,6 +74,12 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"image size (--image-size) must be 512 to 4096 px, got {outputs.shown(args.image_size)}")
     outputs.output_dir(args.out)
     program, source = build_program(args)
+    turn = getattr(args, "turn", 0.0)
+    if not (-360.0 <= turn <= 360.0):  # also refuses nan
+        raise InputError(f"--turn must be within -360..360 degrees, got {outputs.shown(turn)}")
+    if turn:
+        program = program.rotated(turn)
+        source += f" turned {turn:g} deg"
     if args.grid > 512 and not args.quiet:
         print(f"note: a {args.grid} x {args.grid} grid takes about {(args.grid / 256) ** 3:.0f} times as long as "
               "the default 256", file=sys.stderr)
