@@ -1,0 +1,260 @@
+"""Compiled local IK for dense paths (``IKArm.ik_nearest``): the whole call in one kernel.
+
+Input checks that cost microseconds in Python (a finite, rigid target; a finite seed), the frame
+offset, the solve, the whole-turn choice nearest the seed, the limit and branch-jump checks all
+happen here; the kernel returns a status code, and the Python side only builds the error message.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from lattebot.robot import _chain
+from lattebot.robot._rigid import rigid
+from lattebot.robot._pack import arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0
+
+_JIT = dict(cache=True, error_model="numpy")
+
+OK, NOT_RIGID, NOT_CONVERGED, JUMP, OUTSIDE_LIMITS, BAD_SEED = 0, 1, 2, 3, 4, 5
+
+
+# Damped least squares in matrix form (numba's BLAS-backed products and LAPACK solve). It is kept
+# arithmetic-for-arithmetic as it was before the kernels were merged, so that the brew's trajectory,
+# which is sensitive to the last bit of every one of its ~80,000 local solves, does not change; the
+# tests hold fk_jac_matrix to the shared chain (_chain.fk_jac) to 1e-14.
+@numba.njit(cache=True, error_model="numpy")
+def _rodrigues(k: np.ndarray, theta: float, out: np.ndarray) -> None:
+    c = math.cos(theta)
+    s = math.sin(theta)
+    v = 1.0 - c
+    x, y, z = k[0], k[1], k[2]
+    out[0, 0] = c + x * x * v
+    out[0, 1] = x * y * v - z * s
+    out[0, 2] = x * z * v + y * s
+    out[1, 0] = y * x * v + z * s
+    out[1, 1] = c + y * y * v
+    out[1, 2] = y * z * v - x * s
+    out[2, 0] = z * x * v - y * s
+    out[2, 1] = z * y * v + x * s
+    out[2, 2] = c + z * z * v
+
+
+@numba.njit(cache=True, error_model="numpy")
+def fk_jac_matrix(H: np.ndarray, O: np.ndarray, FR: np.ndarray, Fp: np.ndarray, q: np.ndarray,
+           R_out: np.ndarray, p_out: np.ndarray, J: np.ndarray) -> None:
+    """Flange rotation, position and geometric Jacobian (rows v, w in yumi_body) at q, in matrix form."""
+    R = np.eye(3)
+    Ri = np.empty((3, 3))
+    origins = np.empty((7, 3))
+    axes = np.empty((7, 3))
+    p = O[0].copy()
+    for i in range(7):
+        origins[i] = p
+        _rodrigues(H[i], q[i], Ri)
+        R = R @ Ri
+        axes[i] = R @ H[i]
+        if i < 6:
+            p = p + R @ (O[i + 1] - O[i])
+    p = p + R @ (Fp - O[6])
+    R_out[:, :] = R @ FR
+    p_out[:] = p
+    for i in range(7):
+        z = axes[i]
+        r = p - origins[i]
+        J[0, i] = z[1] * r[2] - z[2] * r[1]
+        J[1, i] = z[2] * r[0] - z[0] * r[2]
+        J[2, i] = z[0] * r[1] - z[1] * r[0]
+        J[3, i] = z[0]
+        J[4, i] = z[1]
+        J[5, i] = z[2]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _rot_log(R: np.ndarray, out: np.ndarray) -> None:
+    cos = (R[0, 0] + R[1, 1] + R[2, 2] - 1.0) / 2.0
+    cos = min(1.0, max(-1.0, cos))
+    angle = math.acos(cos)
+    vx = R[2, 1] - R[1, 2]
+    vy = R[0, 2] - R[2, 0]
+    vz = R[1, 0] - R[0, 1]
+    s = math.sin(angle)
+    if s < 1e-7:
+        if angle < 1.0:
+            scale = 0.5 + angle * angle / 12.0
+            out[0] = vx * scale
+            out[1] = vy * scale
+            out[2] = vz * scale
+            return
+        # near pi: axis from the symmetric part
+        best = 0
+        for i in range(3):
+            if R[i, i] > R[best, best]:
+                best = i
+        ax = np.empty(3)
+        for i in range(3):
+            ax[i] = (R[i, best] + (1.0 if i == best else 0.0)) / 2.0
+        n = math.sqrt(ax[0] ** 2 + ax[1] ** 2 + ax[2] ** 2)
+        for i in range(3):
+            out[i] = ax[i] / n * angle
+        return
+    scale = angle / (2.0 * s)
+    out[0] = vx * scale
+    out[1] = vy * scale
+    out[2] = vz * scale
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _dls_matrix(H, O, FR, Fp, lower, upper, T, q0, max_iter, max_step):  # type: ignore[no-untyped-def]
+    q = q0.copy()
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    J = np.empty((6, 7))
+    e = np.empty(6)
+    w = np.empty(3)
+    Rt = np.ascontiguousarray(T[:3, :3])
+    err = 1e300
+    it = 0
+    for it in range(max_iter + 1):
+        fk_jac_matrix(H, O, FR, Fp, q, R, p, J)
+        for i in range(3):
+            e[i] = T[i, 3] - p[i]
+        _rot_log(Rt @ np.ascontiguousarray(R.T), w)
+        for i in range(3):
+            e[3 + i] = w[i]
+        err = 0.0
+        for i in range(6):
+            err = max(err, abs(e[i]))
+        if err < 1e-12 or it == max_iter:
+            break
+        lam2 = min(1e-2, err * err)
+        A = J @ J.T
+        for i in range(6):
+            A[i, i] += lam2
+        dq = J.T @ np.linalg.solve(A, e)
+        n = 0.0
+        for i in range(7):
+            n = max(n, abs(dq[i]))
+        scale = 1.0 if n <= max_step else max_step / n
+        for i in range(7):
+            q[i] = min(upper[i], max(lower[i], q[i] + scale * dq[i]))
+    return q, err, it
+
+
+
+@numba.njit(**_JIT)
+def _nearest_turn(q, ref, lower, upper):  # type: ignore[no-untyped-def]
+    """q with each joint moved by whole turns to lie closest to ref, where the limits allow it."""
+    for j in range(7):
+        d = q[j] - ref[j]
+        s = ref[j] + ((d + math.pi) % (2 * math.pi) - math.pi)
+        if lower[j] - 1e-9 <= s <= upper[j] + 1e-9:
+            q[j] = s
+
+
+@numba.njit(**_JIT)
+def _inside(q, lower, upper):  # type: ignore[no-untyped-def]
+    for j in range(7):
+        if not (lower[j] - 1e-9 <= q[j] <= upper[j] + 1e-9):
+            return False
+    return True
+
+
+@numba.njit(**_JIT)
+def nearest(arm, T, Tf, q_seed, psi, hold, max_iter, max_step, max_jump, tol, q):  # type: ignore[no-untyped-def]
+    """ik_nearest in one call for target T (4, 4) in the caller's frame and Tf, the same as a flange
+    pose: writes the answer into q (7,). Returns (status, error, iterations, joint): status OK,
+    NOT_RIGID, BAD_SEED, NOT_CONVERGED, JUMP (joint: the one that jumped) or OUTSIDE_LIMITS (joint: the
+    first outside). ``hold``: keep arm angle psi (Newton on the 7x7 augmented system); otherwise damped
+    least squares on the pose, and psi, when finite, is the seed's arm angle for a Newton fallback where
+    it stalls (the caller passes NaN first and repeats with it on NOT_CONVERGED)."""
+    if not rigid(T, 1e-6):
+        return NOT_RIGID, 0.0, 0, -1
+    for j in range(7):
+        if not math.isfinite(q_seed[j]):
+            return BAD_SEED, 0.0, 0, j
+    lower, upper = arm_lower(arm), arm_upper(arm)
+    A = np.empty((7, 7))
+    F = np.empty(7)
+    dq = np.empty(7)
+    zs = np.empty((7, 3))
+    os = np.empty((7, 3))
+    args = (arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm))
+    for j in range(7):
+        q[j] = q_seed[j]
+    iters = max_iter
+    if hold:
+        err = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf, psi, q, max_iter,
+                            True, A, F, dq, zs, os)
+    else:
+        qd, err, iters = _dls_matrix(args[0], args[1], args[2], args[3], lower, upper, Tf, q_seed, max_iter, max_step)
+        for j in range(7):
+            q[j] = qd[j]
+        if not err < tol and math.isfinite(psi):
+            # Near a singularity damped least squares can stall; holding the seed's arm angle gives
+            # Newton a well-posed square system instead.
+            qn = q_seed.copy()
+            errn = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf,
+                                 psi, qn, max_iter, True, A, F, dq, zs, os)
+            if errn < tol:
+                _nearest_turn(qn, q_seed, lower, upper)
+                if _inside(qn, lower, upper):
+                    for j in range(7):
+                        q[j] = qn[j]
+                    err = errn
+    if not err < tol:
+        return NOT_CONVERGED, err, iters, -1
+    if max_jump >= 0.0:
+        worst, jw = 0.0, -1
+        for j in range(7):
+            if abs(q[j] - q_seed[j]) > worst:
+                worst, jw = abs(q[j] - q_seed[j]), j
+        if worst > max_jump:
+            return JUMP, err, iters, jw
+    if hold:
+        _nearest_turn(q, q_seed, lower, upper)
+        for j in range(7):
+            if not (lower[j] - 1e-9 <= q[j] <= upper[j] + 1e-9):
+                return OUTSIDE_LIMITS, err, iters, j
+    return OK, err, iters, -1
+
+
+@numba.njit(**_JIT)
+def track_arm_angle(arm, Tf, psis, q0, k0, step, count, max_jump, tol, out):  # type: ignore[no-untyped-def]
+    """Continue the solution q0 at arm angle psis[k0] to psis[k0 + step], psis[k0 + 2 step], ... (indices
+    modulo len(psis)), at most ``count`` steps: Newton on the augmented system from the previous
+    sample, accepted when it converges inside the limits and no joint moves more than max_jump.
+    Writes the samples into out (count, 7); returns how many were accepted (the branch ends at a
+    fold of the arm angle, a joint limit or a singularity)."""
+    H, O, FR, Fp, S, W0, er = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm)
+    lower, upper = arm_lower(arm), arm_upper(arm)
+    A = np.empty((7, 7))
+    F = np.empty(7)
+    dq = np.empty(7)
+    zs = np.empty((7, 3))
+    os = np.empty((7, 3))
+    n = psis.shape[0]
+    q = q0.copy()
+    prev = q0.copy()
+    for s in range(count):
+        k = (k0 + (s + 1) * step) % n
+        err = _chain.newton(H, O, FR, Fp, S, W0, er, Tf, psis[k], q, 10, True, A, F, dq, zs, os)
+        if not err < tol or not _inside(q, lower, upper):
+            return s
+        for j in range(7):
+            if abs(q[j] - prev[j]) > max_jump:
+                return s
+        out[s] = q
+        prev[:] = q
+    return count
+
+
+@numba.njit(**_JIT)
+def rigid_batch(T, tol):  # type: ignore[no-untyped-def]
+    """rigid() for each of T (N, 4, 4)."""
+    out = np.empty(T.shape[0], dtype=np.bool_)
+    for n in range(T.shape[0]):
+        out[n] = rigid(T[n], tol)
+    return out
