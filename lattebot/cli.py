@@ -354,7 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
     from lattebot import rapid_command
 
     rapid_command.add_parser(sub)
-    from lattebot.campaign import command as campaign_command; campaign_command.add_parser(sub)  # noqa: E702
+    from lattebot.campaign import command as campaign_command
+
+    campaign_command.add_parser(sub)
 
     p = sub.add_parser("demo", help="kinematics demo: both arms hold a cup pose, over all arm angles")
     p.add_argument("--out", default="out", help="folder for the figure (default ./out)")
