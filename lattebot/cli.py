@@ -354,7 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
     from lattebot import rapid_command
 
     rapid_command.add_parser(sub)
-    from lattebot.campaign import command as campaign_command; campaign_command.add_parser(sub)  # noqa: E702
+    from lattebot.campaign import command as campaign_command
+
+    campaign_command.add_parser(sub)
     from lattebot.egm import command as egm_command
     from lattebot.sim import vy_command
 

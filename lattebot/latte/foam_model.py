@@ -213,7 +213,8 @@ def _schedule(program: PourProgram, dt: float, settle: float, cup: Cup, pitcher:
     ts = np.clip(t - t_fall, t0, t1)
     s0 = program.at(ts)
     spx, spy = np.interp(ts, program.t, gx), np.interp(ts, program.t, gy)
-    imp = stream_impact(s0["x"], s0["y"], s0["height"], flow, spx, spy, exit_v)
+    # the direction the pitcher faced when the landing milk left the lip
+    imp = stream_impact(s0["x"], s0["y"], s0["height"], flow, spx, spy, exit_v, program.pour_vectors(ts))
     lvx = np.gradient(imp.x, t) if t.size > 1 else np.zeros_like(t)
     lvy = np.gradient(imp.y, t) if t.size > 1 else np.zeros_like(t)
     dive = dive_fraction(np.maximum(flow, 1e-3), imp.speed)
