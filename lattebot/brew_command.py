@@ -1,11 +1,13 @@
 """``lattebot brew``: the whole job, from a scenario file to a latte and a report.
 
-    lattebot brew [--scenario FILE.toml] [--pattern heart|tulip|rosetta|FILE.svg] [--out DIR] [--no-video]
+    lattebot brew [--scenario FILE.toml] [--pattern heart|tulip|rosetta|FILE.svg] [--out DIR] [--no-video] [--view]
 
 Writes into DIR: report.json, trajectory.csv (the whole job's commanded joints and grippers, 250 Hz),
 latte.png / foam.npy / latte.json (the latte-art simulation of the pour the robot actually made),
-joints_left.png, joints_right.png, ft.png and video.mp4. Exit code 0 when the latte was served,
-3 when the robot stopped safely on a failure (the report says why), 2 on bad input.
+joints_left.png, joints_right.png, ft.png, video.mp4 and recording.npz (what ``lattebot view DIR``
+replays in a browser: the props' poses at 25 Hz and the latte surface forming; docs/viewer.md).
+Exit code 0 when the latte was served, 3 when the robot stopped safely on a failure (the report
+says why), 2 on bad input. ``--view`` serves the replay at the end.
 
 This module sits above the simulation and the report layers: it runs :class:`lattebot.sim.brew.Brew`
 and turns what it logged into files.
@@ -35,6 +37,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out/brew", metavar="DIR", help="output directory (default out/brew)")
     p.add_argument("--no-video", dest="video", action="store_false", help="skip video.mp4 (faster)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--view", action="store_true", help="open the browser replay at the end (lattebot view DIR)")
     p.set_defaults(func=run, video=True)
 
 
@@ -63,14 +66,18 @@ def run(args: argparse.Namespace) -> int:
           f"{report['limit_violations']} limit violations; wrote {', '.join(report['files'])} to {args.out}")
     if not report["success"]:
         print(f"reason: {report['failure']}", file=sys.stderr)
-        return EXIT_HANDLED_FAILURE
-    return 0
+    if args.view:
+        from lattebot.view.command import serve_until_stopped
+
+        serve_until_stopped(Path(args.out))
+    return 0 if report["success"] else EXIT_HANDLED_FAILURE
 
 
 def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict:  # type: ignore[no-untyped-def]
     """Check, run and report one brew; returns the report.json record (with ``files``)."""
     import lattebot.sim  # noqa: F401  (MUJOCO_GL default)
-    from lattebot.sim.brew import Brew
+    from lattebot.sim.brew import POUR_STATION, Brew
+    from lattebot.sim.recording import BrewRecorder
     from lattebot.task import recipe
     from lattebot.task.scenario import check_reachable
 
@@ -93,6 +100,8 @@ def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict
 
     writer = None
     b = Brew(scenario, progress=on_step)
+    recorder = BrewRecorder(b.cell)  # what `lattebot view` replays (it only reads the simulation)
+    b.cell.observers.append(recorder)
     if video:
         from lattebot.sim.render import VideoWriter, rendering_available
 
@@ -105,7 +114,9 @@ def brew(scenario, out: Path, video: bool = True, progress: bool = True) -> dict
     if bar is not None:
         bar.close()
     sim_wall = time.perf_counter() - wall0
-    files = _write_outputs(b, rep, out, writer, progress)
+    files = _write_outputs(b, rep, out, writer, progress, recorder.latte_frame)
+    recorder.save(out, b.log, b.t0, b.executed_pour, POUR_STATION.frame_yaw)
+    files.insert(-1, "recording.npz")
     d = rep.to_dict()
     d["files"] = files
     d["software_time_s"] = round(time.perf_counter() - wall0, 2)
@@ -123,7 +134,7 @@ def _json_default(o):  # type: ignore[no-untyped-def]
     raise TypeError(type(o).__name__)
 
 
-def _write_outputs(b, rep, out: Path, writer, progress: bool) -> list[str]:  # type: ignore[no-untyped-def]
+def _write_outputs(b, rep, out: Path, writer, progress: bool, on_latte_frame=None) -> list[str]:  # type: ignore[no-untyped-def]
     from lattebot.motion.check import check
     from lattebot.report.brew_figures import plot_ft
     from lattebot.report.trajectory_plots import plot_arm
@@ -147,7 +158,7 @@ def _write_outputs(b, rep, out: Path, writer, progress: bool) -> list[str]:  # t
     files.append("ft.png")
     latte_img = None
     if b.executed_pour is not None:
-        files += _latte(b, rep, out, progress)
+        files += _latte(b, rep, out, progress, on_latte_frame)
         import imageio.v2 as iio
 
         latte_img = iio.imread(out / "latte.png")
@@ -160,7 +171,7 @@ def _write_outputs(b, rep, out: Path, writer, progress: bool) -> list[str]:  # t
     return files
 
 
-def _latte(b, rep, out: Path, progress: bool) -> list[str]:  # type: ignore[no-untyped-def]
+def _latte(b, rep, out: Path, progress: bool, on_frame=None) -> list[str]:  # type: ignore[no-untyped-def]
     """The latte-art simulation of the executed pour (the pitcher's measured motion and flow)."""
     from lattebot.latte import output
     from lattebot.latte.program import PourProgram
@@ -175,7 +186,8 @@ def _latte(b, rep, out: Path, progress: bool) -> list[str]:  # type: ignore[no-u
                                 "the milk); the latte simulation holds it 1 mm above"))
     program = PourProgram(t=ex["t"], x=ex["x"], y=ex["y"], height=np.clip(ex["height"], 0.001, None),
                           flow=np.clip(ex["flow"], 0.0, None), cup_tilt=ex["cup_tilt"], has_tilt=True)
-    rec = output.pour(program, out, source=f"executed pour ({rep.pattern})", video=False, progress=progress)
+    rec = output.pour(program, out, source=f"executed pour ({rep.pattern})", video=False, progress=progress,
+                       on_frame=on_frame)
     (out / "pour.csv").rename(out / "executed_pour.csv")
     rep.spilled_ml = round(max(rep.spilled_ml, float(rec["spill_ml"])), 2)
     rep.extra["latte"] = {k: rec[k] for k in ("white_fraction", "foam_on_surface_ml", "milk_in_cup_ml", "spill_ml")}

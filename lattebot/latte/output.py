@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -71,11 +71,13 @@ def pour(
     video: bool | None = None,
     progress: bool = True,
     image_size: int = 720,
+    on_frame: Callable[[SurfaceSim, float], None] | None = None,
 ) -> dict[str, Any]:
     """Simulate ``program`` on an ``n x n`` grid and write the outputs into ``out``.
 
     ``video``: True requires imageio + imageio-ffmpeg, None writes pour.mp4 when they are
-    installed, False never.  Returns the latte.json record (with the files written).
+    installed, False never. ``on_frame(sim, t)``, if given, sees the surface at the video's frame
+    rate (``t``: the program's time, s).  Returns the latte.json record (with the files written).
     """
     if not isinstance(image_size, int) or image_size < 512 or image_size > 4096:
         raise InputError(f"image size must be an integer from 512 to 4096 px, got {image_size!r}")
@@ -87,9 +89,13 @@ def pour(
     frames: list[np.ndarray] = []
 
     def grab(s: SurfaceSim, t: float) -> None:
-        frames.append(render.render(s.foam, s.crema, s.milk_fine(), s.radius, s.cup.rim_radius, size=384))
+        if want_video:
+            frames.append(render.render(s.foam, s.crema, s.milk_fine(), s.radius, s.cup.rim_radius, size=384))
+        if on_frame is not None:
+            on_frame(s, t)
 
-    res = sim.run(program, progress=progress, on_frame=grab if want_video else None, frame_interval=1.0 / VIDEO_FPS)
+    res = sim.run(program, progress=progress, on_frame=grab if want_video or on_frame else None,
+                  frame_interval=1.0 / VIDEO_FPS)
     files = []
     img = render.render(res.foam, res.crema, res.milk, res.surface_radius, res.rim_radius, size=image_size)
     render.save_png(d / "latte.png", img)
