@@ -282,6 +282,9 @@ def build_parser() -> argparse.ArgumentParser:
     from lattebot import brew_command
 
     brew_command.add_parser(sub)
+    from lattebot.view import command as view_command
+
+    view_command.add_parser(sub)
 
     p = sub.add_parser("demo", help="kinematics demo: both arms hold a cup pose, over all arm angles")
     p.add_argument("--out", default="out", help="folder for the figure (default ./out)")
