@@ -17,6 +17,21 @@ if os.environ.get("CI"):
 from lattebot.robot import yumi
 
 
+@pytest.fixture(scope="session")
+def default_brew_dir(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """One default brew (heart, no video), run once and shared by every test that reads its files:
+    (the report.json record, the folder)."""
+    import json
+
+    from lattebot.brew_command import brew
+    from lattebot.task.scenario import load_scenario
+
+    out = tmp_path_factory.mktemp("default_brew")
+    rep = brew(load_scenario(), out, video=False, progress=False)
+    assert json.loads((out / "report.json").read_text())["success"] == rep["success"]
+    return rep, out
+
+
 @pytest.fixture(params=["left", "right"])
 def side(request: pytest.FixtureRequest) -> str:
     return request.param

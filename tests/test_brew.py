@@ -103,9 +103,8 @@ def _step(rep, name):
 
 
 @pytest.fixture(scope="module")
-def default_brew(tmp_path_factory):
-    out = tmp_path_factory.mktemp("brew")
-    return _brew(out), out
+def default_brew(default_brew_dir):
+    return default_brew_dir  # one default brew for the whole session (tests/conftest.py)
 
 
 def test_the_default_brew_serves_a_latte_within_every_limit(default_brew):

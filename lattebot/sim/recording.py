@@ -37,9 +37,9 @@ SETPOINT_HZ = 250.0
 PROP_BODIES = ("table", "cup", "pitcher", "espresso_machine", "serving_spot")
 #: The vessels whose liquid surface is shown.
 LIQUIDS = ("cup", "pitcher")
-#: Edge (px) of the latte frames and the latte simulation's frames kept (every n-th of its 15 Hz).
-LATTE_PX = 192
-LATTE_EVERY = 2
+#: Edge (px) of the latte frames, and which of the latte simulation's 15 Hz frames are kept (5 Hz).
+LATTE_PX = 128
+LATTE_EVERY = 3
 FORMAT_VERSION = 1
 FILENAME = "recording.npz"
 
@@ -111,12 +111,21 @@ class BrewRecorder:
         self._latte_calls += 1
         if (self._latte_calls - 1) % LATTE_EVERY:
             return
-        import imageio.v3 as iio
+        from PIL import Image
 
-        img = render.render(sim.foam, sim.crema, sim.milk_fine(), sim.radius, sim.cup.rim_radius, size=LATTE_PX,
-                            rim=False)
+        # The surface's colour model on the fields averaged down to LATTE_PX (a full render, blurred and
+        # resampled, costs ten times as much); rows from +y to -y as in latte.png.
+        n = sim.foam.shape[0]
+        k = max(n // LATTE_PX, 1)
+        m = n // k * k
+
+        def down(a: np.ndarray) -> np.ndarray:
+            return a[:m, :m].reshape(m // k, k, m // k, k).mean(axis=(1, 3))
+
+        rgb = render.surface_rgb(down(sim.foam), down(sim.crema), down(sim.milk_fine()))
+        img = np.clip(rgb, 0, 255).astype(np.uint8)[::-1]
         buf = io.BytesIO()
-        iio.imwrite(buf, img, extension=".jpeg", quality=85)
+        Image.fromarray(img).save(buf, format="JPEG", quality=85)
         self.latte["t"].append(float(t))
         self.latte["radius"].append(float(sim.radius))
         self.latte["jpeg"].append(buf.getvalue())

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import argparse
 import errno
+import signal
 import socket
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -111,6 +113,8 @@ def serve_until_stopped(folder: Path, host: str = DEFAULT_HOST, port: int = DEFA
         import webbrowser
 
         webbrowser.open(viewer.url)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops it as cleanly as Ctrl-C
     try:
         while True:
             time.sleep(3600)
@@ -118,6 +122,10 @@ def serve_until_stopped(folder: Path, host: str = DEFAULT_HOST, port: int = DEFA
         pass
     finally:
         viewer.stop()
+
+
+def _interrupt(signum, frame) -> None:  # type: ignore[no-untyped-def]
+    raise KeyboardInterrupt
 
 
 def run(args: argparse.Namespace) -> int:

@@ -68,6 +68,7 @@ class Player:
         gui, rp = self.server.gui, self.replay
         rep = rp.report
         gui.configure_theme(control_width="large", dark_mode=False, show_share_button=False)
+        gui.main_panel.dock_right()  # the 3-D view beside the controls, not under them
         outcome = "served" if rep.get("success") else f"stopped safely: {rep.get('failure', '')}"
         gui.add_markdown(f"**lattebot replay**: {rep.get('pattern', '')} latte, {outcome}; "
                          f"{rp.duration:.1f} s of robot time (`{rp.folder}`)")
@@ -103,11 +104,12 @@ class Player:
         self.camera_button.on_click(lambda e: self.look_at_cup(e.client))
 
     def _marks(self) -> tuple:
-        """The steps' names on the slider, leaving out those that would sit on the previous one."""
+        """The steps' names (first words) on the slider, leaving out those that would sit on the
+        previous one; the buttons below name every step."""
         out, last = [], -np.inf
         for s in self.replay.steps:
-            if s.start_s - last >= 0.08 * self.replay.duration:
-                out.append((round(s.start_s, 2), s.name))
+            if s.start_s - last >= 0.12 * self.replay.duration:
+                out.append((round(s.start_s, 2), s.name.split()[0]))
                 last = s.start_s
         return tuple(out)
 

@@ -155,6 +155,6 @@ def load(folder: str | Path) -> Replay:
 
 
 def decode_jpeg(data: bytes) -> np.ndarray:
-    import imageio.v3 as iio
+    from PIL import Image
 
-    return np.asarray(iio.imread(io.BytesIO(data), extension=".jpeg"))
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))

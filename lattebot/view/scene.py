@@ -12,6 +12,7 @@ forming during the pour is the latte-art simulation's top view on the cup's surf
 from __future__ import annotations
 
 import functools
+import warnings
 
 import numpy as np
 
@@ -30,9 +31,11 @@ def yumi_urdf(fine: bool = False):  # type: ignore[no-untyped-def]
     from lattebot.robot.description import default_urdf_path, load_description
 
     path = default_urdf_path()
-    urdf = yourdfpy.URDF.load(path, build_scene_graph=fine, load_meshes=fine, build_collision_scene_graph=not fine,
-                              load_collision_meshes=not fine,
-                              filename_handler=functools.partial(yourdfpy.filename_handler_magic, dir=path.parent))
+    with warnings.catch_warnings():  # yourdfpy 0.0.60 calls a trimesh API that trimesh 4.5+ deprecates
+        warnings.simplefilter("ignore", DeprecationWarning)
+        urdf = yourdfpy.URDF.load(path, build_scene_graph=fine, load_meshes=fine,
+                                  build_collision_scene_graph=not fine, load_collision_meshes=not fine,
+                                  filename_handler=functools.partial(yourdfpy.filename_handler_magic, dir=path.parent))
     desc = load_description()
     for side in ("left", "right"):
         for j in desc.arm(side, "abb").joints:  # the two ABB link dimensions (robot/description.py)
@@ -81,8 +84,10 @@ class ReplayScene:
         self.server, self.replay = server, replay
         sc = server.scene
         sc.set_up_direction("+z")
-        cam = server.initial_camera  # front right of the table, as the video's "front" camera
-        cam.position, cam.look_at, cam.up = (1.3, -0.85, 0.75), (0.3, 0.0, 0.08), (0.0, 0.0, 1.0)
+        # Shadows cost a software renderer (a browser without a GPU) seconds per frame.
+        sc.configure_default_lights(cast_shadow=False)
+        cam = server.initial_camera  # front left of the table: the machine behind the pour
+        cam.position, cam.look_at, cam.up = (1.0, 0.75, 0.62), (0.3, 0.0, 0.1), (0.0, 0.0, 1.0)
         sc.add_grid("/floor", width=3.0, height=3.0, cell_size=0.1, position=(0.3, 0.0, -0.75))
         sc.add_frame("/yumi", show_axes=False)
         self.robot = ViserUrdf(server, yumi_urdf(fine_meshes), root_node_name="/yumi", load_meshes=fine_meshes,
