@@ -37,7 +37,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out/brew", metavar="DIR", help="output directory (default out/brew)")
     p.add_argument("--no-video", dest="video", action="store_false", help="skip video.mp4 (faster)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
-    p.add_argument("--view", action="store_true", help="open the browser replay at the end (lattebot view DIR)")
+    p.add_argument("--view", action="store_true",
+                   help="serve the browser replay at the end (as lattebot view DIR)")
     p.set_defaults(func=run, video=True)
 
 
@@ -134,7 +135,8 @@ def _json_default(o):  # type: ignore[no-untyped-def]
     raise TypeError(type(o).__name__)
 
 
-def _write_outputs(b, rep, out: Path, writer, progress: bool, on_latte_frame=None) -> list[str]:  # type: ignore[no-untyped-def]
+def _write_outputs(b, rep, out: Path, writer, progress: bool,  # type: ignore[no-untyped-def]
+                   on_latte_frame=None) -> list[str]:
     from lattebot.motion.check import check
     from lattebot.report.brew_figures import plot_ft
     from lattebot.report.trajectory_plots import plot_arm

@@ -182,7 +182,8 @@ class BrewRecorder:
                 "pour_weighed_ml": np.asarray(executed["weighed"], dtype=float)[idx],
                 "pour_start_s": np.array(pour_t0)}
 
-    def save(self, out: Path, log, t0: float, executed_pour: dict | None, pour_frame_yaw: float) -> Path:  # type: ignore[no-untyped-def]
+    def save(self, out: Path, log, t0: float, executed_pour: dict | None,  # type: ignore[no-untyped-def]
+             pour_frame_yaw: float) -> Path:
         """Write ``out/recording.npz``. ``log``: the brew's :class:`~lattebot.sim.brew.JobLog` (its F/T
         readings), ``t0``: the simulation time the brew's clock starts at, ``pour_frame_yaw``: the pour
         frame's turn about world z (rad), the latte frames' x axis."""
@@ -199,7 +200,8 @@ class BrewRecorder:
             "fingers": s["fingers"].astype(np.float32), "liquid_pos": s["liquid_pos"].astype(np.float32),
             "liquid_quat": s["liquid_quat"].astype(np.float32), "liquid_size": s["liquid_size"].astype(np.float32),
             "liquid_shown": s["liquid_shown"], "liquid_ml": s["liquid_ml"].astype(np.float32),
-            "ft_force": arrays["force"][pick].astype(np.float32), "ft_torque": arrays["torque"][pick].astype(np.float32),
+            "ft_force": arrays["force"][pick].astype(np.float32),
+            "ft_torque": arrays["torque"][pick].astype(np.float32),
         }
         out_arrays.update(self._pour(executed_pour, t0))
         if "pour_start_s" in out_arrays and self.latte["t"]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import io
 import json
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -43,10 +43,6 @@ class Marker:
     time_s: float
     kind: str
     detail: str
-
-    @property
-    def label(self) -> str:
-        return f"{self.time_s:.1f} s  {self.kind}: {self.detail}"
 
 
 @dataclass
@@ -84,7 +80,6 @@ class Replay:
     markers: list[Marker]
     recording: Recording | None
     missing_recording: str = ""
-    extras: dict = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -103,7 +98,8 @@ class Replay:
 
 
 def _rerun_hint(folder: Path) -> str:
-    return f"rerun `lattebot brew --out {folder} --no-video` (add the --scenario/--pattern you used), then `lattebot view {folder}`"
+    return (f"rerun `lattebot brew --out {folder} --no-video` (with the --scenario/--pattern you used), "
+            f"then `lattebot view {folder}`")
 
 
 def load_recording(path: Path) -> Recording:

@@ -86,8 +86,8 @@ class ReplayScene:
         sc.set_up_direction("+z")
         # Shadows cost a software renderer (a browser without a GPU) seconds per frame.
         sc.configure_default_lights(cast_shadow=False)
-        cam = server.initial_camera  # front left of the table: the machine behind the pour
-        cam.position, cam.look_at, cam.up = (1.0, 0.75, 0.62), (0.3, 0.0, 0.1), (0.0, 0.0, 1.0)
+        cam = server.initial_camera  # in front, right of the robot: the pour clear of the machine
+        cam.position, cam.look_at, cam.up = (1.0, -0.55, 0.55), (0.35, 0.0, 0.12), (0.0, 0.0, 1.0)
         sc.add_grid("/floor", width=3.0, height=3.0, cell_size=0.1, position=(0.3, 0.0, -0.75))
         sc.add_frame("/yumi", show_axes=False)
         self.robot = ViserUrdf(server, yumi_urdf(fine_meshes), root_node_name="/yumi", load_meshes=fine_meshes,

@@ -103,7 +103,8 @@ class Page:
         canvas.wait_for(timeout=60_000)
         self.page.get_by_text("lattebot replay", exact=False).first.wait_for(timeout=60_000)
         box = canvas.bounding_box()
-        self.scene = (slice(int(box["y"]), int(box["y"] + box["height"])), slice(int(box["x"]), int(box["x"] + box["width"])))
+        x, y, w, h = (int(box[k]) for k in ("x", "y", "width", "height"))
+        self.scene = (slice(y, y + h), slice(x, x + w))
         while time.perf_counter() - t0 < 120:
             if _robot_mask(self.settle()[self.scene]).sum() > 5000:  # YuMi drawn, and nothing changing
                 loaded = time.perf_counter() - t0
@@ -160,8 +161,10 @@ def test_the_replay_in_a_real_browser(browser, default_brew_dir):
         before = page.settle()
         rec = viewer.player.replay.recording
         pour_mid = float(rec["latte_t"][len(rec["latte_t"]) // 2])
+        t_seek = time.perf_counter()
         page.set_time(round(pour_mid, 2))
         during = page.settle()
+        seek_s = time.perf_counter() - t_seek
         if shots_dir:
             Path(shots_dir).mkdir(parents=True, exist_ok=True)
             page.page.screenshot(path=str(Path(shots_dir) / "viewer.png"))
@@ -194,8 +197,10 @@ def test_the_replay_in_a_real_browser(browser, default_brew_dir):
         assert page.foreign == [], page.foreign
         if shots_dir:
             (Path(shots_dir) / "viewer_timing.json").write_text(json.dumps(
-                {"page_load_s": round(load_s, 2), "websocket_bytes_at_load": load_bytes,
-                 "recording_bytes": rec.size_bytes, "load_average_1min": round(os.getloadavg()[0], 2)}, indent=2) + "\n")
+                {"page_load_s": round(load_s, 2), "seek_to_settled_s": round(seek_s, 2),
+                 "websocket_bytes_at_load": load_bytes,
+                 "recording_bytes": rec.size_bytes, "load_average_1min": round(os.getloadavg()[0], 2)},
+                indent=2) + "\n")
         print(f"page loaded and drawn in {load_s:.2f} s ({load_bytes / 1e6:.1f} MB over the websocket); "
               f"recording {rec.size_bytes / 1e6:.2f} MB")
     finally:
