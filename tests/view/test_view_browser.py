@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -125,6 +126,11 @@ class Page:
             time.sleep(0.25)
         raise AssertionError("the page never settled")
 
+    def now(self) -> float:
+        """The time the page's timeline shows (s)."""
+        text = self.page.get_by_text(re.compile(r"t = [0-9.]+ s")).first.inner_text()
+        return float(re.search(r"t = ([0-9.]+) s", text).group(1))  # type: ignore[union-attr]
+
     def set_time(self, t: float) -> None:
         """Type a time into the timeline's number box, as a user would."""
         box = self.page.locator("input.mantine-NumberInput-input").first  # the time slider's number box
@@ -171,6 +177,16 @@ def test_the_replay_in_a_real_browser(browser, default_brew_dir):
         a, b = _robot_mask(before[page.scene]), _robot_mask(during[page.scene])
         assert a.sum() > 5000 and b.sum() > 5000
         assert (a ^ b).sum() > 0.2 * a.sum()  # the arms moved
+        # Play runs the timeline on, Pause holds it.
+        page.page.get_by_role("button", name="Play").click()
+        page.page.get_by_role("button", name="Pause").wait_for(timeout=20_000)
+        time.sleep(1.0)
+        page.page.get_by_role("button", name="Pause").click()
+        page.page.get_by_role("button", name="Play").wait_for(timeout=20_000)
+        held = page.now()
+        assert held >= pour_mid + 0.9  # a second of play at 1x, at least
+        time.sleep(1.0)
+        assert page.now() == held
         # An event marker jumps the timeline to its time.
         event = rep["events"][0]
         page.page.get_by_text(f"{event['time_s']:.1f} s: {event['kind']}").first.click()
