@@ -218,7 +218,10 @@ class BrewRecorder:
                 "trajectory_offset_s": float(arrays["t"][0] - t0), "pour_frame_yaw": float(pour_frame_yaw),
                 "latte_px": LATTE_PX, "units": "m, rad, s, N, N m, ml; world frame = URDF world, quaternions wxyz"}
         out_arrays["meta_json"] = np.array(json.dumps(meta))
+        from lattebot import outputs
+
         path = Path(out) / FILENAME
-        np.savez_compressed(path, **out_arrays)
+        with outputs.atomic_path(path) as tmp:  # never a half-written recording under its real name
+            np.savez_compressed(tmp, **out_arrays)
         return path
 

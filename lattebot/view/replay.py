@@ -140,6 +140,10 @@ def load(folder: str | Path) -> Replay:
     if (d / RECORDING).is_file():
         recording = load_recording(d / RECORDING)
         offset = float(recording.meta["trajectory_offset_s"])
+        lasts, cycle = float(recording["t"][-1]), float(report.get("cycle_time_s", recording["t"][-1]))
+        if abs(lasts - cycle) > 0.1:  # left over from another brew into the same folder
+            raise NotABrewError(f"{d / RECORDING} lasts {lasts:.2f} s but report.json's brew {cycle:.2f} s: it belongs "
+                                f"to another brew; {_rerun_hint(d)}")
     else:
         why = (f"this brew folder has no {RECORDING} (it was written before the replay recorder existed, so the "
                f"props and the latte cannot be shown); {_rerun_hint(d)}")

@@ -90,7 +90,7 @@ def test_a_folder_without_a_recording_says_what_to_rerun(tmp_path, default_brew_
     assert "no recording.npz" in r.missing_recording and f"lattebot brew --out {tmp_path}" in r.missing_recording
 
 
-@pytest.mark.parametrize("case", ["missing", "file", "empty", "bad_report", "bad_recording"])
+@pytest.mark.parametrize("case", ["missing", "file", "empty", "bad_report", "bad_recording", "other_brews_recording"])
 def test_what_is_not_a_brew_is_refused_clearly(tmp_path, default_brew_dir, case):
     src = default_brew_dir[1]
     target = tmp_path / "x"
@@ -103,6 +103,12 @@ def test_what_is_not_a_brew_is_refused_clearly(tmp_path, default_brew_dir, case)
         (target / "report.json").write_text("{}" if case == "bad_report" else (src / "report.json").read_text())
     if case == "bad_recording":
         (target / "recording.npz").write_bytes(b"not a zip")
+    if case == "other_brews_recording":  # a shorter brew's report beside this brew's recording
+        rep = json.loads((src / "report.json").read_text())
+        rep["cycle_time_s"] = 30.0
+        (target / "report.json").write_text(json.dumps(rep))
+        shutil.copy(src / "trajectory.csv", target / "trajectory.csv")
+        shutil.copy(src / "recording.npz", target / "recording.npz")
     with pytest.raises(replay.NotABrewError, match="brew|folder|recording"):
         replay.load(target)
 
