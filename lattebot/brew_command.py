@@ -38,7 +38,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-video", dest="video", action="store_false", help="skip video.mp4 (faster)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--view", action="store_true",
-                   help="serve the browser replay at the end (as lattebot view DIR)")
+                   help="serve the browser replay at the end (as lattebot view DIR; opens a browser "
+                        "where there is a display)")
     p.set_defaults(func=run, video=True)
 
 
@@ -68,9 +69,9 @@ def run(args: argparse.Namespace) -> int:
     if not report["success"]:
         print(f"reason: {report['failure']}", file=sys.stderr)
     if args.view:
-        from lattebot.view.command import serve_until_stopped
+        from lattebot.view.command import has_display, serve_until_stopped
 
-        serve_until_stopped(Path(args.out))
+        serve_until_stopped(Path(args.out), open_browser=has_display())
     return 0 if report["success"] else EXIT_HANDLED_FAILURE
 
 

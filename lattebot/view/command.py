@@ -60,6 +60,13 @@ class Viewer:
         self.server.stop()  # type: ignore[attr-defined]
 
 
+def has_display() -> bool:
+    """Whether a graphical browser could open here (an X or Wayland display)."""
+    import os
+
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def check_port_free(host: str, port: int) -> None:
     """Refuse a port another program listens on (viser would quietly move to the next one)."""
     if not 0 <= port <= 65535:
