@@ -351,6 +351,9 @@ def build_parser() -> argparse.ArgumentParser:
     from lattebot import brew_command
 
     brew_command.add_parser(sub)
+    from lattebot import rapid_command
+
+    rapid_command.add_parser(sub)
     from lattebot.view import command as view_command
 
     view_command.add_parser(sub)
