@@ -19,14 +19,16 @@ two-dimensional (Elias & Wen, arXiv 2505.23111), so we search. The design (docs/
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from lattebot.errors import ConvergenceError, InputError, JointLimitError, UnreachableError
-from lattebot.robot import _fast
-from lattebot.robot.geometry import check_rigid, wrap_to_pi
+from lattebot.errors import ConvergenceError, InputError, JointLimitError, NotRigidError, UnreachableError
+from lattebot.robot import _local, _pack, _search
+from lattebot.robot.geometry import check_rigid
 from lattebot.robot.kinematics import Arm
+from lattebot.robot.self_motion import SelfMotion, self_motion
 
 #: Grid over (q2, q6) for the complete IK. Chosen by the completeness benchmark (docs/ik-design.md).
 GRID_Q2 = 40
@@ -40,9 +42,12 @@ SUBGRID = 4
 #: Newton iterations per seed; roots whose augmented Jacobian has a smaller singular value than
 #: PARTNER_SIGMA get a search for a close partner root.
 NEWTON_ITERS = 12
-PARTNER_SIGMA = 0.01
+PARTNER_SIGMA = 0.03
 #: Every returned solution satisfies |pose error| and |arm-angle error| below this (m, rad).
 RESIDUAL_TOL = 1e-10
+#: Newton's root test (largest component of the residual): half the bound, so that the rotation
+#: error's norm (up to sqrt(3) times its largest component) stays below RESIDUAL_TOL too.
+ACCEPT_TOL = RESIDUAL_TOL / 2
 #: Smallest singular value of the augmented Jacobian below which a solution is flagged near-singular.
 SINGULAR_SIGMA = 1e-3
 
@@ -62,19 +67,6 @@ class IKSolutions:
         return len(self.q)
 
 
-@dataclass(frozen=True)
-class _Grid:
-    """The (q2, q6) search grid and everything about it that does not depend on the target."""
-
-    q2: np.ndarray  # (n2,)
-    q6: np.ndarray  # (n6,)
-    R2: np.ndarray  # (n2, 3, 3) rot(H2, q2)
-    X13: np.ndarray  # (n2, 3) where axes 1 and 3 meet, yumi_body
-    R6: np.ndarray  # (n6, 3, 3) rot(H6, q6)
-    lam7: np.ndarray  # (n6,) where axes 5 and 7 meet, along axis 7 from the joint-7 origin
-    lam5: np.ndarray  # (n6,) the same point along axis 5 from the joint-5 origin
-
-
 class IKArm(Arm):
     """An :class:`Arm` with complete arm-angle IK (:meth:`ik`) and local IK (:meth:`ik_nearest`)."""
 
@@ -82,24 +74,16 @@ class IKArm(Arm):
         super().__init__(description, reference)
         q2 = _grid_nodes(self.lower[1], self.upper[1], GRID_Q2)
         q6 = _grid_nodes(self.lower[5], self.upper[5], GRID_Q6)
-        shoulder = [_fast.shoulder_node(self.H, self.O, v) for v in q2]
-        wrist = [_fast.wrist_node(self.H, self.O, v) for v in q6]
-        self._grid = _Grid(q2, q6, np.array([s[0] for s in shoulder]).reshape(-1, 3, 3), np.array([s[1] for s in shoulder]),
-                           np.array([w[0] for w in wrist]).reshape(-1, 3, 3), np.array([w[1] for w in wrist]),
-                           np.array([w[2] for w in wrist]))
         self._flange_zero = self.frames["flange"].zero_pose
         # T_frame = T_flange @ offset, so T_flange = T_frame @ inv(offset): fixed per frame.
         self._frame_to_flange = {name: np.linalg.inv(np.linalg.inv(self._flange_zero) @ f.zero_pose)
                                  for name, f in self.frames.items() if f.moved_by == 7}
-        self._fast = _fast.ArmData.from_arm(self)
+        self._flange_offset = {**self._frame_to_flange, "flange": np.eye(4)}
+        self._pack = _pack.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
+                                      self.shoulder, self._wrist_zero, self.reference, self.lower, self.upper)
+        self._grid_pack = _pack.pack_grid(self._pack, q2, q6)
+        self._r = np.empty((2, len(q2), len(q6), 3))  # grid residuals, scratch
         self._max_reach: float | None = None
-
-    def _flange_to_link7(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(R_07, o7): the chain's cumulative rotation and the joint-7 origin for flange pose T."""
-        F = self._flange_zero
-        R07 = T[:3, :3] @ F[:3, :3].T
-        o7 = T[:3, 3] + R07 @ (self.O[6] - F[:3, 3])
-        return R07, o7
 
     # ------------------------------------------------------------------ public IK
     def _flange_target(self, T: np.ndarray, frame: str) -> np.ndarray:
@@ -147,63 +131,71 @@ class IKArm(Arm):
                 f"{reach * 1000:.1f} mm from the shoulder, the arm reaches at most {self.max_reach * 1000:.1f} mm",
                 distance=out,
             )
-        R07, o7 = self._flange_to_link7(Tf)
+        # The pose's parts by NumPy, as before the kernels were merged: the same last bits, so that
+        # plans built on ik (the brew) do not change. ik_solutions_batch forms them compiled.
+        F = self._flange_zero
+        R07 = Tf[:3, :3] @ F[:3, :3].T
+        o7 = Tf[:3, 3] + R07 @ (self.O[6] - F[:3, 3])
         _, e_ce, n_sew = self.sew_plane(wrist, psi)
-        g = self._grid
-        r = np.empty((len(g.q2), len(g.q6), 2, 3))
-        _fast.chain_grid(self.H, self.O, g.R2, g.X13, g.R6, g.lam7, g.lam5, R07, o7, e_ce, n_sew, r)
-        seeds, cells = _fast.grid_seeds(self.H, self.O, g.R2, g.X13, g.R6, g.lam7, g.lam5, g.q2, g.q6, R07, o7,
-                                        e_ce, n_sew, r, NEAR_MISS, NEAR_FOLD, SUBGRID)
-        if len(seeds) == 0:
-            return _empty()
-        q, err = self._newton(seeds[:, 0], Tf, psi)
-        # A seed that converged far outside its cell found some other root (this happens where two
-        # roots are close, e.g. where SP4's branches fold): try the cell's other corners too.
-        w2, w6 = cells[:, 1] - cells[:, 0], cells[:, 3] - cells[:, 2]
-        escaped = (err < RESIDUAL_TOL) & ((q[:, 1] < cells[:, 0] - w2) | (q[:, 1] > cells[:, 1] + w2)
-                                          | (q[:, 5] < cells[:, 2] - w6) | (q[:, 5] > cells[:, 3] + w6))
-        if escaped.any():
-            q_more, err_more = self._newton(seeds[escaped, 1:].reshape(-1, 7), Tf, psi)
-            q, err = np.vstack([q, q_more]), np.concatenate([err, err_more])
-        ok = err < RESIDUAL_TOL
-        q, err = wrap_to_pi(q[ok]), err[ok]
-        first = _first_of_duplicates(q)
-        q, err = q[first], err[first]
-        J = self._jacobians(q, Tf, psi)
-        sigma = np.linalg.svd(J, compute_uv=False)[:, -1] if len(q) else np.zeros(0)
-        # Near-singular roots get a search for a close partner along the augmented null direction.
-        partners = [qi + np.array([-0.3, -0.1, -0.03, 0.03, 0.1, 0.3])[:, None] * np.linalg.svd(Ji)[2][-1]
-                    for qi, Ji, si in zip(q, J, sigma) if si < PARTNER_SIGMA]
-        if partners:
-            q_more, err_more = self._newton(np.vstack(partners), Tf, psi)
-            ok = err_more < RESIDUAL_TOL
-            q, err = np.vstack([q, wrap_to_pi(q_more[ok])]), np.concatenate([err, err_more[ok]])
-            first = _first_of_duplicates(q)
-            q, err = q[first], err[first]
-            J = self._jacobians(q, Tf, psi)
-            sigma = np.linalg.svd(J, compute_uv=False)[:, -1]
-        return _select(q, err, sigma, self.lower, self.upper)
+        pose = _pack.pose_from_parts(Tf, R07, o7, e_ce, n_sew, psi)
+        q, err, sigma = _search.solve(self._pack, self._grid_pack, pose, self._r, NEAR_MISS, NEAR_FOLD, SUBGRID,
+                                      NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
+        return IKSolutions(q, err, sigma, sigma < SINGULAR_SIGMA)
 
-    def _newton(self, seeds: np.ndarray, Tf: np.ndarray, psi: float,
-                max_iter: int = NEWTON_ITERS) -> tuple[np.ndarray, np.ndarray]:
-        f = self._fast
-        return _fast.polish(self.H, self.O, f.flange_R, f.flange_p, self.shoulder, self._wrist_zero,
-                            self.reference, np.ascontiguousarray(Tf), psi, np.ascontiguousarray(seeds), max_iter)
-
-    def _jacobians(self, q: np.ndarray, Tf: np.ndarray, psi: float) -> np.ndarray:
-        f = self._fast
-        return _fast.augmented_jacobians(self.H, self.O, f.flange_R, f.flange_p, self.shoulder, self._wrist_zero,
-                                         self.reference, np.ascontiguousarray(Tf), psi, np.ascontiguousarray(q))
-
-    def ik(self, T: np.ndarray, psi: float, frame: str = "flange") -> np.ndarray:
+    def ik(self, T: np.ndarray, psi: float | np.ndarray, frame: str = "flange") -> np.ndarray | list[np.ndarray]:
         """Every configuration within the joint limits with fk(q, frame) == T and sew_angle(q) == psi.
 
         T: (4, 4) pose in yumi_body (metres). psi: ABB arm angle (radians). Returns (k, 7) in chain
         order, each polished to residual < 1e-10; (0, 7) when (T, psi) has no solution in the limits.
+        Batched: T (N, 4, 4) and psi (N,) give a list of N such arrays, solved in one compiled call.
         Raises :class:`UnreachableError` (with the distance) when T is beyond the arm's reach and
         :class:`InputError` for a malformed T or psi.
         """
+        if isinstance(T, np.ndarray) and T.ndim == 3:
+            return [s.q for s in self.ik_solutions_batch(T, psi, frame)]
         return self.ik_solutions(T, psi, frame).q
+
+    def ik_solutions_batch(self, T: np.ndarray, psi: np.ndarray, frame: str = "flange") -> list[IKSolutions]:
+        """:meth:`ik_solutions` for N poses T (N, 4, 4) and arm angles psi (N,) (or one psi for all)."""
+        try:
+            T = np.asarray(T, dtype=np.float64)
+            psi = np.broadcast_to(np.asarray(psi, dtype=np.float64), T.shape[:1]).copy()
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"poses must be an (N, 4, 4) array and psi N arm angles (radians): {exc}") from exc
+        if T.ndim != 3 or T.shape[1:] != (4, 4):
+            raise InputError(f"poses must have shape (N, 4, 4), got {T.shape}")
+        if not np.all(np.isfinite(psi)):
+            raise InputError("arm angle psi must be finite (radians)")
+        bad = np.nonzero(~_local.rigid_batch(np.ascontiguousarray(T), 1e-6))[0]
+        if len(bad):
+            try:
+                check_rigid(T[bad[0]])
+            except InputError as exc:
+                raise type(exc)(f"pose {bad[0]}: {exc}") from None
+        Tf = np.ascontiguousarray(T @ self._flange_offset[frame] if frame in self._flange_offset
+                                  else np.array([self._flange_target(t, frame) for t in T]))
+        poses = np.empty((len(T), _pack.POSE_SIZE))
+        reach, defined = _pack.prepare_poses(self._pack, Tf, psi, poses)
+        far = np.nonzero(reach > self.max_reach + 1e-9)[0]
+        if len(far):
+            out = float(reach[far[0]] - self.max_reach)
+            raise UnreachableError(f"pose {far[0]} (and {len(far) - 1} more) is out of reach of the {self.side} arm "
+                                   f"by {out * 1000:.1f} mm", distance=out)
+        if not np.all(defined):
+            raise InputError(f"pose {int(np.argmin(defined))}: the shoulder-wrist line is parallel to the arm-angle "
+                             "reference: arm angle undefined")
+        q, err, sigma, counts = _search.solve_batch(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD, SUBGRID,
+                                                    NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
+        ends = np.cumsum(counts)
+        return [IKSolutions(q[e - c:e], err[e - c:e], sigma[e - c:e], sigma[e - c:e] < SINGULAR_SIGMA)
+                for c, e in zip(counts, ends)]
+
+    def ik_self_motion(self, T: np.ndarray, n: int = 64, frame: str = "flange", full_every: int = 8) -> SelfMotion:
+        """The self-motion of pose T (4x4, yumi_body): solutions at n arm angles over the whole circle,
+        each tagged with its arm angle and branch, continuous along each branch. See
+        :func:`lattebot.robot.self_motion.self_motion` (``full_every``: a complete solve at every
+        full_every-th arm angle, continuation in between)."""
+        return self_motion(self, T, n, frame, full_every)
 
     # ------------------------------------------------------------------ local IK
     def ik_nearest(self, T: np.ndarray, q_seed: np.ndarray, frame: str = "flange", psi: float | None = None,
@@ -221,25 +213,41 @@ class IKArm(Arm):
         :class:`JointLimitError` when the held-psi solution lies outside the limits, and
         :class:`UnreachableError` when T is beyond reach.
         """
-        q_seed = self._check_q(q_seed)
-        if q_seed.shape != (7,):
-            raise InputError(f"q_seed must have shape (7,), got {q_seed.shape}")
-        Tf = self._flange_target(T, frame)
-        if psi is None:
-            q, err, iters = _fast.dls(self._fast, Tf, q_seed, max_iter, max_step)
-            if not err < RESIDUAL_TOL:
-                # Near a singularity damped least squares can stall; holding the seed's arm angle
-                # gives Newton a well-posed square system instead.
-                qs, errs = self._newton(q_seed[None], Tf, float(self.sew_angle(q_seed)), max_iter=max_iter)
-                if errs[0] < RESIDUAL_TOL and self.within_limits(_nearest_turn(qs[0], q_seed, self.lower, self.upper)):
-                    q, err = _nearest_turn(qs[0], q_seed, self.lower, self.upper), float(errs[0])
-        else:
-            psi = float(psi)
-            if not np.isfinite(psi):
+        if not (type(q_seed) is np.ndarray and q_seed.dtype == np.float64 and q_seed.shape == (7,)):
+            q_seed = np.asarray(self._check_q(q_seed), dtype=np.float64)
+            if q_seed.shape != (7,):
+                raise InputError(f"q_seed must have shape (7,), got {q_seed.shape}")
+        if not (type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4)):
+            T = check_rigid(T)
+        offset = self._flange_offset.get(frame)
+        if offset is None:
+            self._flange_target(np.eye(4), frame)  # raises the InputError that names the frame
+        hold = psi is not None
+        if hold:
+            try:
+                psi = float(psi)
+            except (TypeError, ValueError) as exc:
+                raise InputError(f"arm angle psi must be a number (radians), got {psi!r}") from exc
+            if not math.isfinite(psi):
                 raise InputError("arm angle psi must be finite (radians)")
-            qs, errs = self._newton(q_seed[None], Tf, psi, max_iter=max_iter)
-            q, err, iters = qs[0], float(errs[0]), max_iter
-        if not err < RESIDUAL_TOL:
+        Tf = T if frame == "flange" else T @ offset
+        q = np.empty(7)
+        jump = -1.0 if max_jump is None else float(max_jump)
+        status, err, iters, joint = _local.nearest(self._pack, T, Tf, q_seed, psi if hold else math.nan, hold,
+                                                   max_iter, max_step, jump, RESIDUAL_TOL, q)
+        if status == _local.NOT_CONVERGED and not hold:
+            # damped least squares stalled: again, with Newton holding the seed's arm angle as the fallback
+            status, err, iters, joint = _local.nearest(self._pack, T, Tf, q_seed, float(self.sew_angle(q_seed)),
+                                                       False, max_iter, max_step, jump, RESIDUAL_TOL, q)
+        if status == _local.OK:
+            return q
+        if status == _local.NOT_RIGID:
+            check_rigid(T)  # raises the specific NotRigidError
+            raise NotRigidError("pose is not a rigid transform")
+        if status == _local.BAD_SEED:
+            self._check_q(q_seed)  # raises: joint angles contain NaN or infinity
+        if status == _local.NOT_CONVERGED:
+            Tf = self._flange_target(T, frame)
             reach = float(np.linalg.norm(self.wrist_point(Tf) - self.shoulder))
             if reach > self.max_reach + 1e-9:
                 out = reach - self.max_reach
@@ -250,27 +258,16 @@ class IKArm(Arm):
                 "the seed is too far from a solution, a singularity or a joint limit is in the way: "
                 "use ik(T, psi) for all solutions, or a closer seed"
             )
-        if max_jump is not None and np.abs(q - q_seed).max() > max_jump:
-            j = int(np.argmax(np.abs(q - q_seed)))
+        if status == _local.JUMP:
             raise ConvergenceError(
-                f"the nearest solution found moves {self.joint_names[j]} by {abs(q[j] - q_seed[j]):.2f} rad from the "
-                f"seed (more than max_jump = {max_jump} rad): a branch switch, not path tracking. Near a singularity "
-                "hold the arm angle (psi=...) or plan a joint move"
+                f"the nearest solution found moves {self.joint_names[joint]} by {abs(q[joint] - q_seed[joint]):.2f} rad "
+                f"from the seed (more than max_jump = {max_jump} rad): a branch switch, not path tracking. Near a "
+                "singularity hold the arm angle (psi=...) or plan a joint move"
             )
-        if psi is not None:
-            q = _nearest_turn(q, q_seed, self.lower, self.upper)
-            bad = [f"{n} = {v:.4f} rad (limits {lo:.4f} .. {hi:.4f})"
-                   for n, v, lo, hi in zip(self.joint_names, q, self.lower, self.upper) if not lo - 1e-9 <= v <= hi + 1e-9]
-            if bad:
-                raise JointLimitError(f"the solution holding arm angle {psi:.4f} rad is outside the joint limits: "
-                                      + "; ".join(bad))
-        return q
-
-
-def _nearest_turn(q: np.ndarray, ref: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """q with each joint moved by whole turns to lie closest to ref, where the limits allow it."""
-    shifted = ref + wrap_to_pi(q - ref)
-    return np.where((shifted >= lower - 1e-9) & (shifted <= upper + 1e-9), shifted, q)
+        bad = [f"{n} = {v:.4f} rad (limits {lo:.4f} .. {hi:.4f})"
+               for n, v, lo, hi in zip(self.joint_names, q, self.lower, self.upper) if not lo - 1e-9 <= v <= hi + 1e-9]
+        raise JointLimitError(f"the solution holding arm angle {psi:.4f} rad is outside the joint limits: "
+                              + "; ".join(bad))
 
 
 def _grid_nodes(lower: float, upper: float, n: int) -> np.ndarray:
@@ -287,42 +284,3 @@ def _grid_nodes(lower: float, upper: float, n: int) -> np.ndarray:
     nodes = np.unique(nodes)
     # Keep nodes off exact zero, where the meeting point is undefined.
     return nodes[np.abs(nodes) > 5e-4]
-
-
-def _empty() -> IKSolutions:
-    return IKSolutions(np.zeros((0, 7)), np.zeros(0), np.zeros(0), np.zeros(0, bool))
-
-
-def _select(q: np.ndarray, err: np.ndarray, sigma: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> IKSolutions:
-    """Distinct converged roots in, with the +-2 pi turns of long-range joints added; those in limits out."""
-    ok = err < RESIDUAL_TOL
-    q, err, sigma = q[ok], err[ok], sigma[ok]
-    q, idx = _with_turn_variants(q, lower, upper)
-    err, sigma = err[idx], sigma[idx]
-    inside = np.all((q >= lower - 1e-9) & (q <= upper + 1e-9), axis=1)
-    q, err, sigma = q[inside], err[inside], sigma[inside]
-    if len(q) == 0:
-        return _empty()
-    order = np.lexsort(q.T[::-1])
-    return IKSolutions(q[order], err[order], sigma[order], sigma[order] < SINGULAR_SIGMA)
-
-
-def _first_of_duplicates(q: np.ndarray, tol: float = 1e-6) -> np.ndarray:
-    """Indices of the rows of q (n, 7) that do not repeat an earlier row (angles compared modulo 2 pi)."""
-    return _fast.first_of_duplicates(np.ascontiguousarray(q), tol)
-
-
-def _with_turn_variants(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Add q +- 2 pi for joints whose range exceeds one turn. Returns (rows, index into input)."""
-    rows, idx = [q], [np.arange(len(q))]
-    for j in np.nonzero(upper - lower > 2 * np.pi - 1e-9)[0]:
-        new_rows, new_idx = [], []
-        for block, bidx in zip(rows, idx):
-            for shift in (-2 * np.pi, 2 * np.pi):
-                b = block.copy()
-                b[:, j] += shift
-                new_rows.append(b)
-                new_idx.append(bidx)
-        rows += new_rows
-        idx += new_idx
-    return np.concatenate(rows), np.concatenate(idx)

@@ -154,8 +154,8 @@ def _centre(img: np.ndarray, half: int = 14) -> np.ndarray:
     return img[h - half:h + half, w - half:w + half].reshape(-1, 3)
 
 
-def test_the_replay_in_a_real_browser(browser, default_brew_dir):
-    rep, out = default_brew_dir
+def test_the_replay_in_a_real_browser(browser, default_brew):
+    rep, out = default_brew
     shots_dir = os.environ.get("LATTEBOT_VIEW_SHOTS")
     viewer = start(out, port=0)
     try:
@@ -223,9 +223,9 @@ def test_the_replay_in_a_real_browser(browser, default_brew_dir):
         viewer.stop()
 
 
-def test_the_page_says_what_to_rerun_without_a_recording(browser, default_brew_dir, tmp_path):
+def test_the_page_says_what_to_rerun_without_a_recording(browser, default_brew, tmp_path):
     for name in ("report.json", "trajectory.csv"):
-        shutil.copy(default_brew_dir[1] / name, tmp_path / name)
+        shutil.copy(default_brew[1] / name, tmp_path / name)
     viewer = start(tmp_path, port=0)
     try:
         page = Page(browser, viewer)

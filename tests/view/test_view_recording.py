@@ -13,12 +13,12 @@ from lattebot.view.player import with_now_line
 
 
 @pytest.fixture(scope="module")
-def rp(default_brew_dir):  # type: ignore[no-untyped-def]
-    return replay.load(default_brew_dir[1])
+def rp(default_brew):  # type: ignore[no-untyped-def]
+    return replay.load(default_brew[1])
 
 
-def test_the_recording_is_on_the_reports_clock_at_25_hz(rp, default_brew_dir):
-    rep, out = default_brew_dir
+def test_the_recording_is_on_the_reports_clock_at_25_hz(rp, default_brew):
+    rep, out = default_brew
     rec = rp.recording
     assert "recording.npz" in rep["files"] and (out / "recording.npz").is_file()
     t = rec["t"]
@@ -31,8 +31,8 @@ def test_the_recording_is_on_the_reports_clock_at_25_hz(rp, default_brew_dir):
     assert rec.size_bytes < 2_000_000
 
 
-def test_the_props_move_as_the_brew_moved_them(rp, default_brew_dir):
-    rep, _ = default_brew_dir
+def test_the_props_move_as_the_brew_moved_them(rp, default_brew):
+    rep, _ = default_brew
     rec = rp.recording
     cup, table = rec.meta["bodies"].index("cup"), rec.meta["bodies"].index("table")
     assert np.allclose(rec["body_pos"][0, cup, :2], rep["cup_position_true"], atol=1e-3)
@@ -44,8 +44,8 @@ def test_the_props_move_as_the_brew_moved_them(rp, default_brew_dir):
     assert {"table_top", "machine_housing", "serving_coaster", "cup_handle_bar", "pitcher_handle_bar"} <= names
 
 
-def test_the_pour_and_the_latte_frames_sit_inside_the_pour_step(rp, default_brew_dir):
-    rep, out = default_brew_dir
+def test_the_pour_and_the_latte_frames_sit_inside_the_pour_step(rp, default_brew):
+    rep, out = default_brew
     rec = rp.recording
     pour = next(s for s in rp.steps if s.name == "pour")
     start = float(rec["pour_start_s"])
@@ -81,8 +81,8 @@ def test_the_viewers_robot_is_the_projects_abb_kinematics():
             assert np.allclose(T, body @ arm.fk(q, frame="flange"), atol=1e-9)
 
 
-def test_a_folder_without_a_recording_says_what_to_rerun(tmp_path, default_brew_dir):
-    src = default_brew_dir[1]
+def test_a_folder_without_a_recording_says_what_to_rerun(tmp_path, default_brew):
+    src = default_brew[1]
     for name in ("report.json", "trajectory.csv"):
         shutil.copy(src / name, tmp_path / name)
     r = replay.load(tmp_path)
@@ -91,8 +91,8 @@ def test_a_folder_without_a_recording_says_what_to_rerun(tmp_path, default_brew_
 
 
 @pytest.mark.parametrize("case", ["missing", "file", "empty", "bad_report", "bad_recording", "other_brews_recording"])
-def test_what_is_not_a_brew_is_refused_clearly(tmp_path, default_brew_dir, case):
-    src = default_brew_dir[1]
+def test_what_is_not_a_brew_is_refused_clearly(tmp_path, default_brew, case):
+    src = default_brew[1]
     target = tmp_path / "x"
     if case == "file":
         target.write_text("hello")

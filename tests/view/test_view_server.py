@@ -20,8 +20,8 @@ from lattebot.view.command import start
 
 
 @pytest.fixture(scope="module")
-def brew_dir(default_brew_dir):  # type: ignore[no-untyped-def]
-    return default_brew_dir[1]
+def brew_dir(default_brew):  # type: ignore[no-untyped-def]
+    return default_brew[1]
 
 
 @pytest.fixture(scope="module")
