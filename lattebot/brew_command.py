@@ -83,9 +83,10 @@ def brew(scenario, out: Path, video: bool = True, progress: bool = True,  # type
     skips the latte-art simulation of the executed pour, ``figures=False`` the joint and F/T plots
     (campaigns use both to make an episode cost only planning and physics)."""
     import lattebot.sim  # noqa: F401  (MUJOCO_GL default)
-    from lattebot.sim.brew import POUR_STATION, Brew
+    from lattebot.sim.brew import Brew
     from lattebot.sim.recording import BrewRecorder
     from lattebot.task import recipe
+    from lattebot.task.pour import POUR_STATION
     from lattebot.task.scenario import check_reachable
 
     check_reachable(scenario)  # an unreachable layout is refused before anything moves
@@ -122,7 +123,7 @@ def brew(scenario, out: Path, video: bool = True, progress: bool = True,  # type
         bar.close()
     sim_wall = time.perf_counter() - wall0
     files = _write_outputs(b, rep, out, writer, progress, recorder.latte_frame, latte=latte, figures=figures)
-    recorder.save(out, b.log, b.t0, b.executed_pour, POUR_STATION.frame_yaw)
+    recorder.save(out, b.log, b.state.t0, b.executed_pour, POUR_STATION.frame_yaw)
     files.insert(-1, "recording.npz")
     d = rep.to_dict()
     d["files"] = files
