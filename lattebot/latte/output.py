@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -64,11 +64,13 @@ def pour(
     video: bool | None = None,
     progress: bool = True,
     image_size: int = 720,
+    on_frame: Callable[[SurfaceSim, float], None] | None = None,
 ) -> dict[str, Any]:
     """Simulate ``program`` on an ``n x n`` grid and write the outputs into ``out``.
 
     ``video``: True requires imageio + imageio-ffmpeg, None writes pour.mp4 when they are
-    installed, False never.  Returns the latte.json record (with the files written).
+    installed, False never. ``on_frame(sim, t)``, if given, sees the surface at the video's frame
+    rate (``t``: the program's time, s).  Returns the latte.json record (with the files written).
     """
     from lattebot import outputs
 
@@ -86,9 +88,13 @@ def pour(
     frames: list[np.ndarray] = []
 
     def grab(s: SurfaceSim, t: float) -> None:
-        frames.append(render.render(s.foam, s.crema, s.milk_fine(), s.radius, s.cup.rim_radius, size=384))
+        if want_video:
+            frames.append(render.render(s.foam, s.crema, s.milk_fine(), s.radius, s.cup.rim_radius, size=384))
+        if on_frame is not None:
+            on_frame(s, t)
 
-    res = sim.run(program, progress=progress, on_frame=grab if want_video else None, frame_interval=1.0 / VIDEO_FPS)
+    res = sim.run(program, progress=progress, on_frame=grab if want_video or on_frame else None,
+                  frame_interval=1.0 / VIDEO_FPS)
     rec = summary(res, program, source)
     if not math.isfinite(rec["foam_on_surface_ml"]):
         raise InputError("the simulation produced a non-finite result; please report this pour program")
