@@ -98,7 +98,7 @@ def _node(H, O, z7, o7, n_sew, e_ce, R2, X13, axis3, lam7, u, rad_u, d6, branch)
     return res[0], res[1], fold
 
 
-@numba.njit(**_JIT, fastmath=True)
+@numba.njit(**_JIT)
 def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
     """Residuals on the whole (q2, q6) grid for both SP4 branches into r (2, 3, n2, n6):
     r[b, 0] the reach, r[b, 1] the alignment, r[b, 2] 1.0 beyond SP4's fold else 0.0.
@@ -125,7 +125,7 @@ def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
                 r[b, 2, i, j] = 1.0 if fold else 0.0
 
 
-@numba.njit(**_JIT, fastmath=True)
+@numba.njit(**_JIT)
 def point(arm, pose, R2, X13, R6, lam7, lam5, branch, q_out):  # type: ignore[no-untyped-def]
     """The chain at one (q2, q6) node (given as rot(H2, q2), X13, rot(H6, q6), lam7, lam5) and SP4 branch.
 
