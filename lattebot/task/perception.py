@@ -27,6 +27,8 @@ from lattebot.task.cell import RGBD
 _CUP = CupGeometry()
 #: Half the height band (m) around the rim's height in which rim pixels are looked for.
 RIM_BAND = 0.004
+#: How far (m) a held cup's rim is looked for above or below where its grip should hold it.
+HELD_RIM_SEARCH = 0.015
 
 
 class NotFoundError(LattebotError):
@@ -146,12 +148,14 @@ def _trimmed_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarra
 @dataclass(frozen=True)
 class HeldCupDetection:
     """Where a held cup's rim centre is in the frame the cup should be in (m, its x and y; the cup
-    body frame of the expected pose), the fitted rim radius (m), rim pixels used, RMS residual (m)."""
+    body frame of the expected pose), the fitted rim radius (m), rim pixels used, RMS residual (m),
+    and how far (m) the rim is above where the grip should hold it (negative: slid down)."""
 
     offset: np.ndarray
     radius: float
     pixels: int
     residual: float
+    rim_height_error: float = 0.0
 
 
 def locate_held_cup(image: RGBD, expected: np.ndarray, g: CupGeometry = _CUP) -> HeldCupDetection:
@@ -163,14 +167,19 @@ def locate_held_cup(image: RGBD, expected: np.ndarray, g: CupGeometry = _CUP) ->
     porcelain = _porcelain(image.rgb).reshape(-1)
     local = (pts - expected[:3, 3]) @ expected[:3, :3]
     r = np.hypot(local[:, 0], local[:, 1])
-    rim = (porcelain & (np.abs(local[:, 2] - g.height) < RIM_BAND)
-           & (r > g.inner_rim_radius - 0.01) & (r < g.rim_outer_radius + 0.01))
+    ring = porcelain & (r > g.inner_rim_radius - 0.01) & (r < g.rim_outer_radius + 0.01)
+    # The cup slides down in the fingers as well as sideways (5 mm measured), so the rim is looked
+    # for at the top of the porcelain seen in the ring, not at the grip's nominal height.
+    seen = local[ring, 2]
+    seen = seen[np.abs(seen - g.height) < HELD_RIM_SEARCH]
+    rim_z = float(np.percentile(seen, 99)) if len(seen) else g.height
+    rim = ring & (np.abs(local[:, 2] - rim_z) < RIM_BAND)
     if rim.sum() < 100:
         raise NotFoundError(f"only {int(rim.sum())} rim pixels of the held cup in the overhead image")
     c, radius, res, xy = _trimmed_circle(local[rim, :2])
     if abs(radius - g.rim_outer_radius + 0.0015) > 0.005:
         raise NotFoundError(f"the held cup's rim fits a {radius * 1e3:.1f} mm circle, not the cup's")
-    return HeldCupDetection(c, radius, int(len(xy)), res)
+    return HeldCupDetection(c, radius, int(len(xy)), res, rim_z - g.height)
 
 
 def locate_cup_in(image: RGBD, g: CupGeometry = _CUP) -> CupDetection:

@@ -301,7 +301,8 @@ def _cup_in_hand_shift(cell: Cell, world: World, st: BrewState) -> np.ndarray:
     shift = expected[:3, :3] @ np.array([det.offset[0], det.offset[1], 0.0])
     if np.linalg.norm(shift) > HELD_CUP_SHIFT_MIN:
         event(cell, st, "correction", f"the cup sits {np.linalg.norm(shift) * 1e3:.1f} mm off in the hand "
-                                      "(camera); the pitcher's path follows it")
+                                      f"(camera; its rim {det.rim_height_error * 1e3:+.1f} mm in height); "
+                                      "the pitcher's path follows it")
         return shift
     return np.zeros(3)
 

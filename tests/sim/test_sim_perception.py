@@ -81,7 +81,9 @@ def _hold_cup_at(cell, T):
     mujoco.mj_forward(cell.model, cell.data)
 
 
-@pytest.mark.parametrize("offset", [(0.0, 0.0), (-0.006, 0.0), (0.003, -0.004)])
+# the last: slid 6 mm down in the fingers as well (measured 5 mm in a brew, where a 4 mm band around
+# the grip's rim height saw no rim at all and the pour went on the plan)
+@pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (-0.006, 0.0, 0.0), (0.003, -0.004, 0.0), (0.002, 0.0, -0.006)])
 def test_a_held_tilted_cup_is_found_where_it_sits_against_its_expected_pose(cell, offset):
     from lattebot.robot.geometry import rot, transform
 
@@ -89,9 +91,10 @@ def test_a_held_tilted_cup_is_found_where_it_sits_against_its_expected_pose(cell
     # held out for a pour: 15 cm above the table, tilted 12 deg, handle towards the robot
     expected = transform(rot(np.array([1.0, 0.0, 0.0]), np.deg2rad(12.0)) @ rot(np.array([0.0, 0.0, 1.0]), np.pi),
                          np.array([0.40, 0.05, 0.09]))
-    _hold_cup_at(cell, expected @ transform(np.eye(3), np.array([offset[0], offset[1], 0.0])))
+    _hold_cup_at(cell, expected @ transform(np.eye(3), np.array(offset)))
     det = perception.locate_held_cup(cell, expected)
-    assert np.hypot(*(det.offset - np.array(offset))) < 0.0015
+    assert np.hypot(*(det.offset - np.array(offset[:2]))) < 0.0015
+    assert abs(det.rim_height_error - offset[2]) < 0.0015
     cell.reset()
 
 
