@@ -82,6 +82,21 @@ def _inside(q, lower, upper):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
+def _newton_workspace():  # type: ignore[no-untyped-def]
+    """Scratch arrays for _newton_at_arm_angle: A (7, 7), F (7,), dq (7,), joint axes and origins (7, 3)."""
+    return np.empty((7, 7)), np.empty(7), np.empty(7), np.empty((7, 3)), np.empty((7, 3))
+
+
+@numba.njit(**_JIT)
+def _newton_at_arm_angle(arm, Tf, psi, q, max_iter, ws):  # type: ignore[no-untyped-def]
+    """Newton on the 7x7 augmented system (flange pose Tf and arm angle psi) from q, in place;
+    returns the final error. ws: _newton_workspace()."""
+    A, F, dq, zs, os = ws
+    return _chain.newton(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm),
+                         Tf, psi, q, max_iter, True, A, F, dq, zs, os)
+
+
+@numba.njit(**_JIT)
 def nearest(arm, T, Tf, q_seed, psi, hold, max_iter, max_step, max_jump, tol, q):  # type: ignore[no-untyped-def]
     """ik_nearest in one call for target T (4, 4) in the caller's frame and Tf, the same as a flange
     pose: writes the answer into q (7,). Returns (status, error, iterations, joint): status OK,
@@ -95,31 +110,24 @@ def nearest(arm, T, Tf, q_seed, psi, hold, max_iter, max_step, max_jump, tol, q)
         if not math.isfinite(q_seed[j]):
             return BAD_SEED, 0.0, 0, j
     lower, upper = arm_lower(arm), arm_upper(arm)
-    A = np.empty((7, 7))
-    F = np.empty(7)
-    dq = np.empty(7)
-    zs = np.empty((7, 3))
-    os = np.empty((7, 3))
-    args = (arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm))
+    ws = _newton_workspace()
     for j in range(7):
         q[j] = q_seed[j]
     iters = max_iter
     if hold:
-        err = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf, psi, q, max_iter,
-                            True, A, F, dq, zs, os)
+        err = _newton_at_arm_angle(arm, Tf, psi, q, max_iter, ws)
     else:
         J = np.empty((6, 7))
         R = np.empty((3, 3))
         p = np.empty(3)
         e = np.empty(7)
         y = np.empty(6)
-        err, iters = _dls(arm, Tf, q, max_iter, max_step, J, R, p, A, e, y)
+        err, iters = _dls(arm, Tf, q, max_iter, max_step, J, R, p, ws[0], e, y)
         if not err < tol and math.isfinite(psi):
             # Near a singularity damped least squares can stall; holding the seed's arm angle gives
             # Newton a well-posed square system instead.
             qn = q_seed.copy()
-            errn = _chain.newton(args[0], args[1], args[2], args[3], args[4], args[5], args[6], Tf,
-                                 psi, qn, max_iter, True, A, F, dq, zs, os)
+            errn = _newton_at_arm_angle(arm, Tf, psi, qn, max_iter, ws)
             if errn < tol:
                 _nearest_turn(qn, q_seed, lower, upper)
                 if _inside(qn, lower, upper):
@@ -164,19 +172,14 @@ def track_arm_angle(arm, Tf, psis, q0, k0, step, count, max_jump, tol, out):  # 
     sample, accepted when it converges inside the limits and no joint moves more than max_jump.
     Writes the samples into out (count, 7); returns how many were accepted (the branch ends at a
     fold of the arm angle, a joint limit or a singularity)."""
-    H, O, FR, Fp, S, W0, er = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm)
     lower, upper = arm_lower(arm), arm_upper(arm)
-    A = np.empty((7, 7))
-    F = np.empty(7)
-    dq = np.empty(7)
-    zs = np.empty((7, 3))
-    os = np.empty((7, 3))
+    ws = _newton_workspace()
     n = psis.shape[0]
     q = q0.copy()
     prev = q0.copy()
     for s in range(count):
         k = (k0 + (s + 1) * step) % n
-        err = _chain.newton(H, O, FR, Fp, S, W0, er, Tf, psis[k], q, 10, True, A, F, dq, zs, os)
+        err = _newton_at_arm_angle(arm, Tf, psis[k], q, 10, ws)
         if not err < tol or not _inside(q, lower, upper):
             return s
         for j in range(7):
