@@ -12,8 +12,9 @@ import numpy as np
 
 from lattebot.errors import InputError
 from lattebot.robot.description import load_description
+from lattebot.sim._mjcf import _yaw_quat
 from lattebot.sim.scene import (_S, COFFEE_DENSITY, FULL_PITCHER_KG, MILK_DENSITY, PLACEABLE_X, PLACEABLE_Y, READY_NAMES, SIDES,
-                                TABLE_TOP_Z, CupGeometry, Placement, SceneConfig, _compile, _yaw_quat, build_mjcf,
+                                TABLE_TOP_Z, CupGeometry, Placement, SceneConfig, _compile, build_mjcf,
                                 cup_capacity_ml)
 from lattebot.task.cell import Wrench
 
