@@ -44,18 +44,28 @@ START_TOLERANCE = L.START_TOLERANCE
 STREAM_AHEAD = 2
 #: Gripper position and force are read over RWS at most this often (s of robot time).
 GRIPPER_REFRESH_S = 0.02
+#: Wrist readings over EGM have transients of two readings that are no force on the tool: when an
+#: answer misses its 4 ms cycle the controller keeps the previous reference one cycle and then steps
+#: twice as far (as ABB's EGM does with a late sensor), the arm's acceleration dips and recovers, and
+#: the wrist feels the tool's inertia as a kick one way and then the other (3-7 N at the approach's
+#: speed, one reading each, measured in the virtual YuMi; a wrist F/T sensor also has single-sample
+#: spikes of its own). The force guards take the mean of the middle three of seven readings (28 ms)
+#: rather than the mean of three: a force that persists trips them two readings (8 ms) later.
+FT_TRANSIENT_READINGS = 2
 
 
 @dataclass(frozen=True)
 class EgmCellConfig:
     """The robot's interfaces: the EGM link, the RWS base URL (``http://192.168.125.1``), the camera
-    frame URL, the wrist sensors' force noise (N, their specification), the grippers' force limit
-    (N), RWS credentials (None: the RobotWare 6 default user)."""
+    frame URL, the wrist sensors' force noise (N, their specification) and the longest transient
+    of their readings that the force guards ride through (readings, FT_TRANSIENT_READINGS), the
+    grippers' force limit (N), RWS credentials (None: the RobotWare 6 default user)."""
 
     link: LinkConfig = field(default_factory=LinkConfig)
     rws_url: str = "http://127.0.0.1"
     camera_url: str = "http://127.0.0.1/camera/overhead"
     ft_force_noise: float = 0.05
+    ft_transient_readings: int = FT_TRANSIENT_READINGS
     max_grip_force: float = 20.0
     username: str | None = None
     password: str | None = None
@@ -158,6 +168,9 @@ class EgmCell:
         self.config = config
         self.rate = DEFAULT_RATE
         self.ft_force_noise = float(config.ft_force_noise)
+        if not 0 <= config.ft_transient_readings <= 5:
+            raise InputError(f"F/T transient must be 0..5 readings, got {config.ft_transient_readings}")
+        self.ft_transient_readings = int(config.ft_transient_readings)
         self.max_grip_force = float(config.max_grip_force)
         try:
             self.grippers = {s: RwsGripper(config.rws_url, s, config.username, config.password) for s in _SIDES}

@@ -125,6 +125,7 @@ class KinematicCell:
         self.faults = faults
         self.rate = float(rate)
         self.ft_force_noise, self.ft_torque_noise = ft_force_noise, ft_torque_noise
+        self.ft_transient_readings = 0  # white noise only
         #: A constant force bias of each sensor (sensor frame, N): a miscalibrated sensor.
         self.ft_bias = {"left": np.zeros(3), "right": np.zeros(3)}
         self.max_grip_force = 20.0

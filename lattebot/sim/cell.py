@@ -103,6 +103,8 @@ class MujocoCell:
         self.workcell = workcell
         self.rate = float(rate)
         self.ft_force_noise = float(workcell.config.ft.force_noise)
+        # The servos get the plan with its speeds and accelerations each period: no kicks.
+        self.ft_transient_readings = 0
         self.max_grip_force = float(workcell.config.grip_force)
         self.contact_limit = RunConfig().contact_limit
         self.espresso = EspressoMachine(workcell, espresso_flow_ml_s, coffee_density)

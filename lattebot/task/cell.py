@@ -116,6 +116,9 @@ class Cell(Protocol):
     rate: float
     #: Standard deviation of one F/T force reading (N), from the sensor's specification.
     ft_force_noise: float
+    #: The longest transient of the wrist readings (readings, 0: none) that is not a force on the
+    #: tool, which the force guards ride through (:class:`lattebot.task.grasping.ForceGuard`).
+    ft_transient_readings: int
     #: The grippers' largest grip force (N).
     max_grip_force: float
     espresso: EspressoMachine

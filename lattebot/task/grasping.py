@@ -53,6 +53,8 @@ SHORT_LINE_S = 0.6
 QUINTIC_PEAK = 1.875
 MIN_LINE_S = 0.4
 ABOVE_SPEED = 0.1
+#: The longest wrist-reading transient (readings) a guard is asked to ride through.
+MAX_TRANSIENT_READINGS = 5
 
 
 def closing_axis(cell: Cell, side: str) -> np.ndarray:
@@ -86,29 +88,51 @@ def contact_offset(cell: Cell, side: str, dF: np.ndarray, dtau: np.ndarray) -> n
     return d - (d @ n) * n
 
 
-class ForceGuard:
-    """A motion monitor: stops the motion when the flange force (yumi_body axes, mean of three
-    readings) departs from ``base_force`` by more than ``force_limit`` N: a finger landing on a rim
-    or the table. Keeps the wrench change at the stop (``tripped``: force, torque, time)."""
+def settled_mean(readings: list[np.ndarray], transient: int) -> np.ndarray:
+    """Per axis, the mean of ``readings`` (K, ...) with the ``transient`` largest and smallest left
+    out (fewer while K < 3 + 2 ``transient``): with ``transient`` = 0 the plain mean; over 3 + 2 n
+    readings the mean of the middle three, which a transient of at most n readings either way
+    cannot move."""
+    a = np.asarray(readings, dtype=float)
+    n = min(transient, (len(a) - 1) // 2)
+    if n == 0:
+        return np.mean(a, axis=0)
+    return np.sort(a, axis=0)[n:len(a) - n].mean(axis=0)
 
-    def __init__(self, side: str, base_force: np.ndarray, base_torque: np.ndarray, force_limit: float = 3.0) -> None:
+
+class ForceGuard:
+    """A motion monitor: stops the motion when the flange force (yumi_body axes) departs from
+    ``base_force`` by more than ``force_limit`` N: a finger landing on a rim or the table. The force
+    change is the mean of three readings, or, where the cell's wrist readings have transients of up
+    to n readings (``cell.ft_transient_readings``, or ``transient_readings``), the
+    :func:`settled_mean` of the last 3 + 2 n: a kick of n readings never trips it, a force that
+    persists trips it n readings later. Keeps the wrench change at the stop (``tripped``: force,
+    torque, time) and the largest force change seen (``peak``, N)."""
+
+    def __init__(self, side: str, base_force: np.ndarray, base_torque: np.ndarray, force_limit: float = 3.0,
+                 transient_readings: int | None = None) -> None:
         arm_index(side)
         if not force_limit > 0:
             raise InputError("force guard limit must be positive (N)")
+        if transient_readings is not None and not 0 <= transient_readings <= MAX_TRANSIENT_READINGS:
+            raise InputError(f"force guard transient must be 0..{MAX_TRANSIENT_READINGS} readings, "
+                             f"got {transient_readings}")
         self.side = side
         self.base = (np.asarray(base_force, dtype=float), np.asarray(base_torque, dtype=float))
         self.force_limit = force_limit
+        self.transient_readings = transient_readings
         self._recent: list[tuple[np.ndarray, np.ndarray]] = []
         self.tripped: tuple[np.ndarray, np.ndarray, float] | None = None
         self.peak = 0.0
 
     def __call__(self, cell: Cell, t: float) -> str | None:
+        n = cell.ft_transient_readings if self.transient_readings is None else self.transient_readings
         w = ft_world(cell, self.side)
-        self._recent = [*self._recent[-2:], (w.force - self.base[0], w.torque - self.base[1])]
-        dF = np.mean([r[0] for r in self._recent], axis=0)
+        self._recent = [*self._recent[-2 - 2 * n:], (w.force - self.base[0], w.torque - self.base[1])]
+        dF = settled_mean([r[0] for r in self._recent], n)
         self.peak = max(self.peak, float(np.linalg.norm(dF)))
-        if self.tripped is None and len(self._recent) == 3 and np.linalg.norm(dF) > self.force_limit:
-            self.tripped = (dF, np.mean([r[1] for r in self._recent], axis=0), t)
+        if self.tripped is None and len(self._recent) == 3 + 2 * n and np.linalg.norm(dF) > self.force_limit:
+            self.tripped = (dF, settled_mean([r[1] for r in self._recent], n), t)
             return f"abnormal force: {np.linalg.norm(dF):.1f} N on the {self.side} F/T sensor"
         return None
 
@@ -117,7 +141,9 @@ class SlipMonitor:
     """A motion monitor for a held object: flags slip (``slip_time``: when) when the gripper's
     opening shrinks by more than ``closing`` (m) from where the grasp closed (the object slid out
     from between the fingers), or, given the held ``payload_kg``, when the wrist feels less than
-    ``1 - lost_fraction`` of it (mean of three readings; a weak grip whose fingers barely move)."""
+    ``1 - lost_fraction`` of it (mean of three readings, or the :func:`settled_mean` of 3 + 2 n where
+    the cell's readings have transients of n, as :class:`ForceGuard`; a weak grip whose fingers
+    barely move)."""
 
     def __init__(self, side: str, grasp_opening: float, closing: float = 0.0015, payload_kg: float | None = None,
                  lost_fraction: float = 0.5) -> None:
@@ -135,9 +161,10 @@ class SlipMonitor:
         if cell.gripper_opening()[self.i] < self.grasp_opening - self.closing:
             self.slip_time = t
         elif self.payload_kg is not None:
+            n = cell.ft_transient_readings
             load = -ft_world(cell, self.side).force[2] / GRAVITY - SMART_GRIPPER_MASS
-            self._loads = [*self._loads[-2:], load]
-            if len(self._loads) == 3 and np.mean(self._loads) < (1.0 - self.lost_fraction) * self.payload_kg:
+            self._loads = [*self._loads[-2 - 2 * n:], load]
+            if len(self._loads) == 3 + 2 * n and settled_mean(self._loads, n) < (1.0 - self.lost_fraction) * self.payload_kg:
                 self.slip_time = t
 
     @property
