@@ -17,6 +17,10 @@ Every cycle (both arms' messages of one robot clock) becomes one row of a shared
 robot's clock, measured joints of both arms, the reference sent, both wrist wrenches, motor and EGM
 state, which command and which of its samples answered it. The cell reads the rows in order: its
 clock, monitors and measurements follow the robot's messages, one row per 4 ms of robot time.
+The sensor wakes the cell with a byte on a non-blocking pipe, never with anything that would make it
+wait for the cell (a ``multiprocessing.Event``'s ``set()`` waits until every waiter has woken up:
+on a loaded machine that held the real-time sensor for milliseconds behind the ordinary-priority
+recipe, and the next answer missed its cycle).
 
 Units: rad, rad/s, N, N m (flange frames), s of the robot's clock.
 """
@@ -25,6 +29,8 @@ from __future__ import annotations
 
 import gc
 import multiprocessing as mp
+import os
+import select
 import threading
 import time
 from collections import deque
@@ -175,10 +181,10 @@ class _Publisher:
     that clock and the references answered to them (a backlog read arm by arm keeps them apart; a
     clock that one arm's message never reached is dropped, counted in ``incomplete``)."""
 
-    def __init__(self, streamer, source: CommandSource, ring, counter, event) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, streamer, source: CommandSource, ring, counter, wake: int) -> None:  # type: ignore[no-untyped-def]
         self.streamer, self.source = streamer, source
         self.ring = np.frombuffer(ring, dtype=np.float64).reshape(RING_ROWS, N_FIELDS)
-        self.counter, self.event = counter, event
+        self.counter, self.wake = counter, wake
         self.published = -np.inf
         self.pending: dict[float, dict[str, tuple[RobotState, np.ndarray]]] = {}
         self.incomplete = 0
@@ -216,7 +222,10 @@ class _Publisher:
         n = self.counter.value
         self.ring[n % RING_ROWS] = row
         self.counter.value = n + 1
-        self.event.set()
+        try:
+            os.write(self.wake, b"\0")
+        except OSError:  # the pipe is full (the cell is behind; it finds the rows in the ring) or gone
+            pass
 
 
 def exit_with_parent() -> None:
@@ -233,7 +242,7 @@ def exit_with_parent() -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _child(cmd_conn, out_conn, ring, counter, event, config: LinkConfig) -> None:  # type: ignore[no-untyped-def]
+def _child(cmd_conn, out_conn, ring, counter, wake: int, config: LinkConfig) -> None:  # type: ignore[no-untyped-def]
     from lattebot.egm.realtime import use_fifo
 
     exit_with_parent()
@@ -255,7 +264,7 @@ def _child(cmd_conn, out_conn, ring, counter, event, config: LinkConfig) -> None
     except LattebotError as exc:
         out_conn.send(("error", str(exc)))
         return
-    server.on_answer = publisher = _Publisher(streamer, source, ring, counter, event)
+    server.on_answer = publisher = _Publisher(streamer, source, ring, counter, wake)
     server.keep_rows = False
     out_conn.send(("ports", server.ports, note))
     # No garbage collector pauses in a 4 ms loop (its objects are short-lived and acyclic).
@@ -278,10 +287,13 @@ class EgmLink:
         self._ring = ctx.RawArray("d", RING_ROWS * N_FIELDS)
         self.ring = np.frombuffer(self._ring, dtype=np.float64).reshape(RING_ROWS, N_FIELDS)
         self._counter = ctx.RawValue("q", 0)
-        self._event = ctx.Event()
+        # The sensor's wake-up call: a byte per row, written without ever blocking the sensor.
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_r, False)
+        os.set_blocking(self._wake_w, False)
         self._cmd_recv, self._cmd = ctx.Pipe(duplex=False)
         self._out, out_send = ctx.Pipe(duplex=False)
-        self.proc = ctx.Process(target=_child, args=(self._cmd_recv, out_send, self._ring, self._counter, self._event,
+        self.proc = ctx.Process(target=_child, args=(self._cmd_recv, out_send, self._ring, self._counter, self._wake_w,
                                                      config), daemon=True, name="lattebot-egm-sensor")
         self.proc.start()
         if not self._out.poll(30.0):
@@ -329,7 +341,7 @@ class EgmLink:
         """The next row in order; raises :class:`LinkError` when none comes within ``timeout`` s."""
         end = time.monotonic() + timeout
         while True:
-            self._event.clear()
+            self._drain_wake()  # before looking: a row published after the look wakes the select
             n = self.available
             if n > self.read:
                 if n - self.read > RING_ROWS - 16:
@@ -340,7 +352,19 @@ class EgmLink:
             left = end - time.monotonic()
             if left <= 0 or not self.proc.is_alive() and self.available == n:
                 raise LinkError(self._why(timeout))
-            self._event.wait(min(left, 0.05))
+            if self._wake_r < 0:
+                time.sleep(min(left, 0.005))
+            else:
+                select.select([self._wake_r], [], [], min(left, 0.05))
+
+    def _drain_wake(self) -> None:
+        if self._wake_r < 0:
+            return
+        try:
+            while os.read(self._wake_r, 4096):
+                pass
+        except (BlockingIOError, OSError):
+            pass
 
     def _why(self, timeout: float | None = None) -> str:
         rep = self.close()
@@ -367,4 +391,8 @@ class EgmLink:
                 self.proc.kill()
                 self.proc.join(1)
             self.report = self.report or {}
+        if self._wake_r >= 0 and not self.proc.is_alive():
+            os.close(self._wake_r)
+            os.close(self._wake_w)
+            self._wake_r = self._wake_w = -1
         return self.report
