@@ -245,7 +245,6 @@ def exit_with_parent() -> None:
 def _child(cmd_conn, out_conn, ring, counter, wake: int, config: LinkConfig) -> None:  # type: ignore[no-untyped-def]
     from lattebot.egm.realtime import use_fifo
 
-    exit_with_parent()
     from lattebot.egm.sensor import EgmSensorServer, SensorConfig
     from lattebot.egm.streamer import Streamer
 
@@ -255,6 +254,7 @@ def _child(cmd_conn, out_conn, ring, counter, wake: int, config: LinkConfig) -> 
         use_fifo(min(99, config.realtime + 10) if config.realtime else None)
     except LattebotError as exc:
         note = str(exc)
+    exit_with_parent()  # its thread at the sensor's priority: it takes the interpreter lock too
     source = CommandSource(cmd_conn)
     streamer = Streamer(source, StreamConfig(lag_bound_deg=config.lag_bound_deg, hold_s=0.0))
     try:

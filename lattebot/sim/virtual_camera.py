@@ -38,9 +38,15 @@ class StateSnapshot:
         self.qpos[:] = cell.data.qpos
 
     def publish(self, t: float, qpos: np.ndarray) -> None:
-        with self.lock:
+        """Never waits: while the camera's process (ordinary priority) reads, this cycle is skipped
+        and the camera sees the state of a cycle before."""
+        if not self.lock.acquire(block=False):
+            return
+        try:
             self._t.value = t
             self.qpos[:] = qpos
+        finally:
+            self.lock.release()
 
     def read(self) -> tuple[float, np.ndarray]:
         with self.lock:

@@ -65,6 +65,12 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
         snapshot = StateSnapshot(cell)
         camera = _serve(lambda: CameraServer(cell, snapshot, args.bind, args.camera_port), "--camera-port",
                         args.camera_port)
+    from lattebot.egm.realtime import use_fifo
+
+    # After the camera's process (it renders: it must not run real-time), before the RWS threads:
+    # they share the interpreter lock and the variables' lock with the 4 ms loop, and one preempted
+    # at ordinary priority while holding either held the loop up for tens of milliseconds.
+    use_fifo(args.realtime)
     variables = rws = None
     if args.rws_port is not None:
         from lattebot.sim.virtual_rws import RapidVariables, RwsServer
@@ -72,9 +78,6 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
         variables = RapidVariables()
         rws = _serve(lambda: RwsServer(variables, args.bind, args.rws_port), "--rws-port", args.rws_port)
         devices = _devices(cell, variables, args.scenario)
-    from lattebot.egm.realtime import use_fifo
-
-    use_fifo(args.realtime)
     vy = VirtualYumi(cell, config, start_q, variables, snapshot, devices)
     print(f"virtual YuMi: EgmRobot at 250 Hz to {args.sensor}:{args.port_left} (left) and :{args.port_right} "
           f"(right)" + (f"; RWS (grippers) at {rws.url}" if rws else "")
