@@ -51,8 +51,9 @@ N_FIELDS = 46
 #: Rows kept (32 s at 250 Hz): a motion reads them in order as they come; between motions the cell
 #: only needs the newest.
 RING_ROWS = 8192
-#: ``CMD_INDEX``: a trajectory's robot time since its start (s), a stream's setpoint number; DONE: the
-#: trajectory has played to its end (its last sample is held); EMPTY: the stream's queue was empty.
+#: ``CMD_INDEX``: a trajectory's robot time since its start (s), a stream's setpoint number (with LATE
+#: set: the queue was empty and the last one was sent again); DONE: the trajectory has played to its
+#: end (its last sample is held); EMPTY: the stream's queue was empty before its first setpoint.
 DONE, EMPTY = -1.0, -2.0
 
 
@@ -93,6 +94,7 @@ class CommandSource:
         self.traj: Trajectory | None = None
         self.t_start: float | None = None
         self.queue: deque = deque()
+        self.popped = EMPTY  # the number of the stream's last setpoint sent
         self.offset: np.ndarray | None = None
         #: Per robot time (s since the stream's start): (command, sample index, late), the last few.
         self.info: dict[float, tuple[int, float, float]] = {}
@@ -116,6 +118,7 @@ class CommandSource:
                 self.t_start = None
                 self.queue.clear()
                 self.offset = None
+                self.popped = EMPTY
 
     def _blend(self, sp: Setpoint, tau: float) -> Setpoint:
         """A motion planned from the measured joints starts where the arm is, a servo error away from
@@ -156,8 +159,11 @@ class CommandSource:
             if self.queue:
                 n, sp = self.queue.popleft()
                 index, self.last = float(n), self._blend(sp, n * 0.004)
+                self.popped = index
             else:
-                index, late = EMPTY, 1.0
+                # The row names the last setpoint sent, again: the row of the cycle that sent it may
+                # never be published (one arm's message lost), and the cell waits for that number.
+                index, late = self.popped, 1.0
                 self.late += 1
                 self.last = Setpoint(self.last.q, np.zeros(14))
         else:
