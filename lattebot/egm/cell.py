@@ -168,8 +168,11 @@ class EgmCell:
         self.config = config
         self.rate = DEFAULT_RATE
         self.ft_force_noise = float(config.ft_force_noise)
-        if not 0 <= config.ft_transient_readings <= 5:
-            raise InputError(f"F/T transient must be 0..5 readings, got {config.ft_transient_readings}")
+        from lattebot.task.grasping import MAX_TRANSIENT_READINGS
+
+        if not 0 <= config.ft_transient_readings <= MAX_TRANSIENT_READINGS:
+            raise InputError(f"F/T transient must be 0..{MAX_TRANSIENT_READINGS} readings, "
+                             f"got {config.ft_transient_readings}")
         self.ft_transient_readings = int(config.ft_transient_readings)
         self.max_grip_force = float(config.max_grip_force)
         try:
