@@ -46,7 +46,7 @@ STREAM_AHEAD = 2
 GRIPPER_REFRESH_S = 0.02
 #: Wrist readings over EGM have transients of two readings that are no force on the tool: when an
 #: answer misses its 4 ms cycle the controller keeps the previous reference one cycle and then steps
-#: twice as far (as ABB's EGM does with a late sensor), the arm's acceleration dips and recovers, and
+#: twice as far (the virtual YuMi's model of EGM), the arm's acceleration dips and recovers, and
 #: the wrist feels the tool's inertia as a kick one way and then the other (3-7 N at the approach's
 #: speed, one reading each, measured in the virtual YuMi; a wrist F/T sensor also has single-sample
 #: spikes of its own). The force guards take the mean of the middle three of seven readings (28 ms)
