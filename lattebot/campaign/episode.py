@@ -59,6 +59,8 @@ def record_from_report(report: dict, exit_code: int, out: Path) -> dict:
         "spilled_ml": report.get("spilled_ml"),
         "limit_violations": report.get("limit_violations"),
         "peak_ft_force_n": report.get("peak_ft_force_n"),
+        "peak_contact_force_n": report.get("peak_contact_force_n"),
+        "peak_contact_between": report.get("peak_contact_between"),
         "max_tracking_error_rad": report.get("max_tracking_error_rad"),
         "events": len(report.get("events", [])),
         "measures": _measures(out, report),

@@ -35,6 +35,14 @@ def table_map(records: list[dict], path: Path) -> Path:
         m = sc.Placement(s["machine_x"], s["machine_y"], s["machine_yaw"])
         for k, box in enumerate(sc.machine_corners(m)):
             ax.fill(box[:, 1], box[:, 0], color="0.6", alpha=0.5, label="espresso machine" if k == 0 else None)
+        # the part of the cup's area the layout rules keep free: a cup there would stand in the machine
+        gx, gy = np.meshgrid(np.linspace(cx0, cx1, 60), np.linspace(cy0, cy1, 80), indexing="ij")
+        into = np.array([[sc.machine_overlap(m, "cup", sc.Placement(x, y, s["cup_yaw"])) > 0
+                          for x, y in zip(rx, ry)] for rx, ry in zip(gx, gy)])
+        if into.any():
+            ax.contourf(gy, gx, into.astype(float), levels=[0.5, 1.5], colors="none", hatches=["////"])
+            ax.add_patch(plt.Rectangle((0, 0), 0, 0, fill=False, hatch="////", lw=0,
+                                       label="cup's area kept clear of the machine"))
         ax.add_patch(plt.Circle((s["pitcher_y"], s["pitcher_x"]), 0.045, color="tab:blue", alpha=0.3, label="pitcher"))
         ax.add_patch(plt.Circle((s["serving_y"], s["serving_x"]), 0.04, fill=False, color="tab:blue", ls=":",
                                 label="serving spot"))

@@ -39,3 +39,18 @@ def ray_local():  # type: ignore[no-untyped-def]
         ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
     ray.shutdown()
+
+#: Two episodes: the first refused by the layout rules before any process starts (2 cm from the
+#: pitcher), the second brewed for real (the pitcher missing: about 18 s of robot time), so a kill
+#: after the first record always finds the second still running.
+ONE_QUICK_ONE_SLOW = """
+episodes = 2
+seed = 3
+[cup]
+position = "grid"
+area = [[0.40, 0.40], [-0.20, 0.12]]
+grid = [1, 2]
+[faults]
+pitcher_missing = 1.0
+"""
+

@@ -41,6 +41,8 @@ def test_local_campaign_writes_records_summary_and_figures(local_run: Path) -> N
     assert "no pitcher" in brewed["failure_reason"] and brewed["scenario"]["pitcher_missing"] is True
     assert 10 < brewed["cycle_time_s"] < 40 and brewed["poured_ml"] == 0 and brewed["limit_violations"] == 0
     assert brewed["peak_ft_force_n"] > 0 and brewed["software_time_s"] > 0
+    # the robot's contact with the world, as only the simulator knows it (the cup put back down)
+    assert brewed["peak_contact_force_n"] > 0 and brewed["peak_contact_between"]
     for r in (recs[0], recs[2], recs[3]):
         assert r["exit_code"] == 2 and "outside the area where the left arm can take the cup" in r["failure_reason"]
     summary = json.loads((local_run / "summary.json").read_text())

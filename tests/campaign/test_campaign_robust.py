@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from campaign_files import UNREACHABLE
+from campaign_files import ONE_QUICK_ONE_SLOW, UNREACHABLE
 from lattebot.campaign.runner import Options, read_records, run_campaign
 from lattebot.campaign.spec import draw_episodes, parse_campaign
 from lattebot.cli import main
@@ -38,7 +38,7 @@ def test_a_crashing_and_a_hung_episode_become_records(tmp_path: Path) -> None:
 
 
 def test_resume_after_a_kill_runs_only_what_is_missing(tmp_path: Path) -> None:
-    (tmp_path / "c.toml").write_text(UNREACHABLE.format(n=2))
+    (tmp_path / "c.toml").write_text(ONE_QUICK_ONE_SLOW)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "lattebot.cli", "campaign", "--campaign", str(tmp_path / "c.toml"), "--out", str(out),
            "--workers", "1", "--quiet"]
