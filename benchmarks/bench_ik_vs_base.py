@@ -60,12 +60,22 @@ def main() -> None:
         ta, tb = np.empty(N), np.empty(N)
         same = missed_a = missed_b = 0
         for i in range(N):
-            t0 = time.perf_counter()
-            Qa = A.ik(T[i], psi[i])
-            t1 = time.perf_counter()
-            Qb = B.ik(T[i], psi[i])
-            t2 = time.perf_counter()
-            ta[i], tb[i] = t1 - t0, t2 - t1
+            # alternate which goes first: in a fixed order the first call of each pair ran about 2x
+            # slower, even with the same code on both sides (bench_ik_vs_base.py against a copy of itself)
+            if i % 2:
+                t0 = time.perf_counter()
+                Qa = A.ik(T[i], psi[i])
+                t1 = time.perf_counter()
+                Qb = B.ik(T[i], psi[i])
+                t2 = time.perf_counter()
+                ta[i], tb[i] = t1 - t0, t2 - t1
+            else:
+                t0 = time.perf_counter()
+                Qb = B.ik(T[i], psi[i])
+                t1 = time.perf_counter()
+                Qa = A.ik(T[i], psi[i])
+                t2 = time.perf_counter()
+                tb[i], ta[i] = t1 - t0, t2 - t1
             same += len(Qa) == len(Qb) and (len(Qa) == 0 or float(np.abs(Qa - Qb).max()) < 1e-9)
             missed_a += not found(Qa, q[i])
             missed_b += not found(Qb, q[i])

@@ -41,10 +41,13 @@ MAX_ROOTS = 64
 CONTINUUM_SIGMA = 1e-7
 #: Roots with |q6| or |q2| below this (rad) get a Newton start at their wrist (shoulder) flip.
 FLIP_NEAR = 0.1
-#: Ridge seeds (ridge_seeds) on the grid rows with |q6| up to RIDGE_Q6 (rad), where both residuals
-#: at the ridge's vertex are below RIDGE_TOL (m, resp. the alignment's cosine).
+#: Ridge seeds (ridge_seeds): the alignment residual's ridge is searched on the grid row nearest
+#: q6 = RIDGE_ROW (rad) by RIDGE_ITERS golden-section steps per interval (0.17 rad -> 3e-5 rad); roots
+#: with |q6| up to RIDGE_Q6 (rad) are seeded where the reach residual at the vertex is below RIDGE_TOL (m).
+RIDGE_ROW = 0.01
+RIDGE_ITERS = 18
 RIDGE_Q6 = 0.06
-RIDGE_TOL = 3e-3
+RIDGE_TOL = 1e-2
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
 
 
@@ -261,45 +264,106 @@ def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-unt
     return seeds[:count].copy(), cells[:count].copy()
 
 
+@numba.njit(**_JIT, inline="always")
+def _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-untyped-def]
+    """The alignment residual at (q2 = x, grid row j) on SP4 branch b; -inf beyond SP4's fold."""
+    R2, X13 = shoulder_node(H, O, x)
+    r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
+                         (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
+    return -math.inf if fold else r1
+
+
+@numba.njit(**_JIT)
+def _ridge_vertex(H, O, z7, o7, n_sew, e_ce, W, j, b, lo, hi, iters):  # type: ignore[no-untyped-def]
+    """The maximum of the alignment residual over q2 in [lo, hi] on grid row j, by golden section."""
+    g = 0.6180339887498949
+    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+    fc = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, c)
+    fd = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, d)
+    for _ in range(iters):
+        if fc > fd:
+            hi, d, fd = d, c, fc
+            c = hi - g * (hi - lo)
+            fc = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, c)
+        else:
+            lo, c, fc = c, d, fd
+            d = lo + g * (hi - lo)
+            fd = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, d)
+    return c if fc > fd else d
+
+
 @numba.njit(**_JIT)
 def ridge_seeds(arm, grid, pose, r, q6_max, tol):  # type: ignore[no-untyped-def]
-    """Seeds on the ridge of the wrist-alignment residual near the wrist singularity (|q6| <= q6_max).
+    """Seeds at the vertex of the wrist-alignment residual's ridge near the wrist singularity.
 
-    There axes 5 and 7 are almost collinear and the alignment residual is about
-    c q6^2 - a (q2 - q2*)^2 (a cosine compared with a cosine): it only reaches zero within about |q6|
-    of a ridge line q2 = q2*, a sliver far narrower than a grid cell whose corners all lie below zero,
-    so no corner test sees it. Along each grid row near q6 = 0 the residual is a parabola in q2; the
-    vertex of the one through a local maximum and its neighbours gives q2*, and the chain there seeds
-    Newton when both residuals are within ``tol`` of zero. Returns seeds (K, 7).
+    Near q6 = 0 axes 5 and 7 are almost collinear, and the alignment residual compares the cosine of
+    the angle alpha(q2) between the elbow-side axis 5 and the target's axis 7 with cos(q6)
+    (d6 = H5 . rot(H6, q6) H7). Along q2, alpha has a sharp minimum: a ridge of the residual, a few
+    milliradians wide, which the grid's nodes (0.08 rad apart) straddle, so neither a corner test nor a
+    parabola through three nodes locates it. The roots near q6 = 0 sit at that vertex, with
+    cos(q6) = cos(alpha_min): the vertex is where the near-continuum of (q5, q7) touches the pose.
+
+    So on one grid row (RIDGE_ROW) each interval of q2 that may hold the maximum (the two cells about a
+    node above its neighbours, a cell across an edge of SP4's fold) is searched by golden section
+    for the vertex q2*; alpha_min barely depends on q6, so the root's q6 follows from
+    d6(q6) = d6(row) + residual(q2*), both signs, if |q6| <= q6_max. The chain at (q2*, q6) seeds
+    Newton when its reach residual is below ``tol`` (m). Returns seeds (K, 7).
     """
     H, O = arm_H(arm), arm_O(arm)
     G2, G6 = grid[0], grid[1]
+    W = grid_w6(grid)
     n2, n6 = r.shape[2], r.shape[3]
-    out = np.empty((2 * n6 * n2, 7))
+    z7 = v3.mv(pose_R07(pose), v3.row(H, 6))
+    o7, e_ce, n_sew = pose_o7(pose), pose_e_ce(pose), pose_n_sew(pose)
+    j = 0
+    for k in range(n6):
+        if abs(G6[k, 0] - RIDGE_ROW) < abs(G6[j, 0] - RIDGE_ROW):
+            j = k
+    # d6(q6) = A + B cos q6 + D sin q6 (Rodrigues), = R cos(q6 - phi)
+    H5, H6, H7 = v3.row(H, 4), v3.row(H, 5), v3.row(H, 6)
+    A = v3.dot(H5, H6) * v3.dot(H6, H7)
+    B = v3.dot(H5, H7) - A
+    D = v3.dot(H5, v3.cross(H6, H7))
+    R, phi = math.hypot(B, D), math.atan2(D, B)
+    out = np.empty((8 * n2, 7))
     count = 0
-    for j in range(n6):
-        if abs(G6[j, 0]) > q6_max:
-            continue
-        R6 = v3.mat_row(G6[:, 1:10], j)
-        for b in range(2):
-            for i in range(1, n2 - 1):
-                y0, y1, y2 = r[b, 1, i - 1, j], r[b, 1, i, j], r[b, 1, i + 1, j]
-                if not (y1 >= y0 and y1 >= y2):
-                    continue
-                x0, x1, x2 = G2[i - 1, 0], G2[i, 0], G2[i + 1, 0]
-                d1 = (y1 - y0) / (x1 - x0)
-                curv = ((y2 - y1) / (x2 - x1) - d1) / (x2 - x0)
-                if not curv < 0.0:
-                    continue
-                x = 0.5 * (x0 + x1 - d1 / curv)  # the parabola's vertex
-                if abs(x) < 1e-4 or not x0 <= x <= x2:
+    for b in range(2):
+        for i in range(n2):
+            for edge in (True, False):
+                # the interval of q2 to search, if any: across an edge of SP4's fold (nodes i, i + 1), or
+                # about a node above its neighbours (fold nodes and the row's ends count as below)
+                fi = r[b, 2, i, j] > 0.5
+                if edge:
+                    if i + 1 == n2 or fi == (r[b, 2, i + 1, j] > 0.5):
+                        continue
+                    lo, hi = G2[i, 0], G2[i + 1, 0]
+                else:
+                    y = r[b, 1, i, j]
+                    if fi or not (i == 0 or r[b, 2, i - 1, j] > 0.5 or r[b, 1, i - 1, j] <= y) or not (
+                            i == n2 - 1 or r[b, 2, i + 1, j] > 0.5 or r[b, 1, i + 1, j] <= y):
+                        continue
+                    lo, hi = G2[max(i - 1, 0), 0], G2[min(i + 1, n2 - 1), 0]
+                x = _ridge_vertex(H, O, z7, o7, n_sew, e_ce, W, j, b, lo, hi, RIDGE_ITERS)
+                if abs(x) < 1e-4:
                     continue
                 R2, X13 = shoulder_node(H, O, x)
-                q = out[count]
-                r0, r1, fold = point(arm, pose, R2, X13, R6, G6[j, 10], G6[j, 11], b, q)
-                if abs(r0) < tol and abs(r1) < tol and not fold:
-                    q[1], q[5] = x, G6[j, 0]
-                    count += 1
+                r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
+                                     (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
+                if fold or abs(r0) > tol:
+                    continue
+                cosine = (W[5, j] + r1 - A) / R
+                if not -1.0 <= cosine <= 1.0:
+                    continue
+                half = math.acos(cosine)
+                for q6 in (phi - half, phi + half):
+                    if abs(q6) > q6_max or abs(q6) < 1e-4:
+                        continue
+                    R6, l7, l5 = wrist_node(H, O, q6)
+                    q = out[count]
+                    r0, r1, fold = point(arm, pose, R2, X13, R6, l7, l5, b, q)
+                    if not fold and abs(r0) < tol:
+                        q[1], q[5] = x, q6
+                        count += 1
     return out[:count].copy()
 
 

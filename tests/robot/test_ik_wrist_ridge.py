@@ -56,7 +56,7 @@ def test_the_ridge_seeds_lie_close_to_the_missed_root(q: list[float]) -> None:
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(st.data())
 def test_ridge_seeds_are_only_taken_near_the_wrist_singularity(data: st.DataObject) -> None:
-    """Every ridge seed sits on a grid row with |q6| <= RIDGE_Q6, between the grid's q2 nodes."""
+    """Every ridge seed has 1e-4 <= |q6| <= RIDGE_Q6 and q2 between the grid's q2 nodes."""
     arm = yumi.arm(data.draw(st.sampled_from(["left", "right"])))
     q = np.array(data.draw(st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in zip(arm.lower, arm.upper)])))
     q[5] = data.draw(st.floats(-0.05, 0.05))
@@ -64,7 +64,6 @@ def test_ridge_seeds_are_only_taken_near_the_wrist_singularity(data: st.DataObje
     _pack.prepare_poses(arm._pack, np.ascontiguousarray(arm.fk(q)[None]), np.array([arm.sew_angle(q)]), pose)
     _search.grid_residuals(arm._pack, arm._grid_pack, pose[0], arm._r)
     seeds = _search.ridge_seeds(arm._pack, arm._grid_pack, pose[0], arm._r, _search.RIDGE_Q6, _search.RIDGE_TOL)
-    q2_nodes, q6_nodes = arm._grid_pack[0][:, 0], arm._grid_pack[1][:, 0]
-    assert np.all(np.abs(seeds[:, 5]) <= _search.RIDGE_Q6)
-    assert np.all(np.isin(seeds[:, 5], q6_nodes))
+    q2_nodes = arm._grid_pack[0][:, 0]
+    assert np.all((np.abs(seeds[:, 5]) <= _search.RIDGE_Q6) & (np.abs(seeds[:, 5]) >= 1e-4))
     assert np.all((seeds[:, 1] >= q2_nodes[0]) & (seeds[:, 1] <= q2_nodes[-1]))
