@@ -45,8 +45,8 @@ FLIP_NEAR = 0.1
 #: q6 = RIDGE_ROW (rad) by RIDGE_ITERS golden-section steps per interval (0.17 rad -> 3e-5 rad); roots
 #: with |q6| up to RIDGE_Q6 (rad) are seeded where the reach residual at the vertex is below RIDGE_TOL (m).
 RIDGE_ROW = 0.01
-RIDGE_ITERS = 18
-RIDGE_Q6 = 0.06
+RIDGE_ITERS = 14
+RIDGE_Q6 = 0.2
 RIDGE_TOL = 1e-2
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
 

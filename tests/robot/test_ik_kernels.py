@@ -92,12 +92,7 @@ def test_ik_finds_configurations_at_the_edges(side: str, kind: str) -> None:
         q[np.arange(len(q)), j] = np.where(rng.random(len(q)) < 0.5, arm.lower[j] + 0.005, arm.upper[j] - 0.005)
     found = [bool((np.abs(wrap_to_pi(Q - qi)).max(axis=1) < 1e-6).any()) for Q, qi in
              zip(arm.ik(arm.fk(q), arm.sew_angle(q)), q)]
-    if kind == "q6":
-        # Known limit (docs/ik-design.md): within 0.01 rad of q6 = 0 about 1 % of the configurations
-        # are still missed, roots on the near-continuum in (q5, q7) that no seed reaches.
-        assert sum(found) >= len(q) - 2
-    else:
-        assert all(found), q[~np.array(found)]
+    assert all(found), q[~np.array(found)]
 
 
 def test_ik_nearest_checks_its_input_in_the_kernel() -> None:
