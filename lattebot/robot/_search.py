@@ -48,6 +48,8 @@ RIDGE_ROW = 0.01
 RIDGE_ITERS = 14
 RIDGE_Q6 = 0.2
 RIDGE_TOL = 1e-2
+#: Refinements of a vertex root's (q2, q6) (_ridge_q6).
+RIDGE_ROUNDS = 2
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
 
 
@@ -273,6 +275,15 @@ def _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-unty
     return -math.inf if fold else r1
 
 
+@numba.njit(**_JIT, inline="always")
+def _ridge_reach(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-untyped-def]
+    """The reach residual at (q2 = x, grid row j) on SP4 branch b; NaN beyond SP4's fold."""
+    R2, X13 = shoulder_node(H, O, x)
+    r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
+                         (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
+    return math.nan if fold else r0
+
+
 @numba.njit(**_JIT)
 def _ridge_vertex(H, O, z7, o7, n_sew, e_ce, W, j, b, lo, hi, iters):  # type: ignore[no-untyped-def]
     """The maximum of the alignment residual over q2 in [lo, hi] on grid row j, by golden section."""
@@ -290,6 +301,40 @@ def _ridge_vertex(H, O, z7, o7, n_sew, e_ce, W, j, b, lo, hi, iters):  # type: i
             d = lo + g * (hi - lo)
             fd = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, d)
     return c if fc > fd else d
+
+
+@numba.njit(**_JIT)
+def _ridge_q6(arm, pose, b, x, q6, A, R, phi, rounds):  # type: ignore[no-untyped-def]
+    """Refine a root at the ridge's vertex: (q2*, q6) -> (q2*', q6'). At the current q6 the vertex of
+    the parabola through three points about x (1e-3, then 2e-4 rad apart) gives q2* and the ridge's
+    height h; then d6(q6') = d6(q6) + h, d6(q6) = A + R cos(q6 - phi), on q6's side of phi. The
+    vertex's angle alpha_min moves a little with q6, so the first estimate from the grid row can be off
+    by a few milliradians, enough to leave Newton's basin at a root with sigma_min ~ 1e-6.
+    Returns (q2*', q6'), q6' NaN where the ridge no longer reaches zero."""
+    H, O = arm_H(arm), arm_O(arm)
+    empty = np.empty(0)
+    side = 1.0 if q6 >= phi else -1.0
+    for _ in range(rounds):
+        R6, l7, l5 = wrist_node(H, O, q6)
+        h = 0.0
+        for d in (1e-3, 2e-4):
+            R2, X13 = shoulder_node(H, O, x - d)
+            _, ya, fa = point(arm, pose, R2, X13, R6, l7, l5, b, empty)
+            R2, X13 = shoulder_node(H, O, x)
+            _, yb, fb = point(arm, pose, R2, X13, R6, l7, l5, b, empty)
+            R2, X13 = shoulder_node(H, O, x + d)
+            _, yc, fc = point(arm, pose, R2, X13, R6, l7, l5, b, empty)
+            curv = ya - 2.0 * yb + yc
+            if fa or fb or fc or not curv < 0.0:  # beside SP4's fold, or no maximum: as it was
+                return x, q6
+            step = min(max(0.5 * d * (ya - yc) / curv, -2.0 * d), 2.0 * d)
+            x += step
+            h = yb - 0.125 * (ya - yc) * (ya - yc) / curv
+        cosine = (A + R * math.cos(q6 - phi) + h - A) / R
+        if not -1.0 <= cosine <= 1.0:
+            return x, math.nan
+        q6 = phi + side * math.acos(cosine)
+    return x, q6
 
 
 @numba.njit(**_JIT)
@@ -325,7 +370,7 @@ def ridge_seeds(arm, grid, pose, r, q6_max, tol):  # type: ignore[no-untyped-def
     B = v3.dot(H5, H7) - A
     D = v3.dot(H5, v3.cross(H6, H7))
     R, phi = math.hypot(B, D), math.atan2(D, B)
-    out = np.empty((8 * n2, 7))
+    out = np.empty((24 * n2, 7))
     count = 0
     for b in range(2):
         for i in range(n2):
@@ -351,19 +396,47 @@ def ridge_seeds(arm, grid, pose, r, q6_max, tol):  # type: ignore[no-untyped-def
                                      (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
                 if fold or abs(r0) > tol:
                     continue
-                cosine = (W[5, j] + r1 - A) / R
-                if not -1.0 <= cosine <= 1.0:
-                    continue
-                half = math.acos(cosine)
-                for q6 in (phi - half, phi + half):
-                    if abs(q6) > q6_max or abs(q6) < 1e-4:
+                # the vertex (roots where the near-continuum touches the pose), then where the reach
+                # residual vanishes on the ridge's flank (secant steps along the row)
+                for flank in (False, True):
+                    if flank:
+                        x_v = x
+                        for _ in range(2):
+                            r0b = _ridge_reach(H, O, z7, o7, n_sew, e_ce, W, j, b, x + 1e-5)
+                            if not (math.isfinite(r0b) and r0b != r0):
+                                break
+                            x -= r0 * 1e-5 / (r0b - r0)
+                            r0 = _ridge_reach(H, O, z7, o7, n_sew, e_ce, W, j, b, x)
+                        if not (math.isfinite(r0) and 1e-4 < abs(x - x_v) < 0.05 and abs(x) >= 1e-4):
+                            break
+                        R2, X13 = shoulder_node(H, O, x)
+                        r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
+                                             (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
+                        if fold:
+                            break
+                    cosine = (W[5, j] + r1 - A) / R
+                    if not -1.0 <= cosine <= 1.0:
                         continue
-                    R6, l7, l5 = wrist_node(H, O, q6)
-                    q = out[count]
-                    r0, r1, fold = point(arm, pose, R2, X13, R6, l7, l5, b, q)
-                    if not fold and abs(r0) < tol:
-                        q[1], q[5] = x, q6
-                        count += 1
+                    half = math.acos(cosine)
+                    for q6_row in (phi - half, phi + half):
+                        # the estimate from the row, and (at the vertex) its refinement
+                        for refine in (False, True):
+                            x_s, q6 = x, q6_row
+                            if refine:
+                                if flank:
+                                    break
+                                x_s, q6 = _ridge_q6(arm, pose, b, x, q6_row, A, R, phi, RIDGE_ROUNDS)
+                                if abs(q6 - q6_row) < 1e-5:
+                                    break
+                            if not abs(q6) <= q6_max or abs(q6) < 1e-4 or abs(x_s) < 1e-4:
+                                continue
+                            R2, X13 = shoulder_node(H, O, x_s)
+                            R6, l7, l5 = wrist_node(H, O, q6)
+                            q = out[count]
+                            r0q, r1q, fold = point(arm, pose, R2, X13, R6, l7, l5, b, q)
+                            if not fold and abs(r0q) < tol:
+                                q[1], q[5] = x_s, q6
+                                count += 1
     return out[:count].copy()
 
 
