@@ -50,6 +50,9 @@ RIDGE_Q6 = 0.2
 RIDGE_TOL = 1e-2
 #: Refinements of a vertex root's (q2, q6) (_ridge_q6).
 RIDGE_ROUNDS = 2
+#: Newton runs that end with a residual in [STALL_FROM, STALLED) are run again (_polish_arm).
+STALL_FROM = 1e-11
+STALLED = 1e-6
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
 
 
@@ -473,8 +476,22 @@ def first_of_duplicates(q, tol):  # type: ignore[no-untyped-def]
 
 @numba.njit(**_JIT)
 def _polish_arm(arm, pose, seeds, max_iter):  # type: ignore[no-untyped-def]
-    return _chain.polish(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm),
-                         pose_T(pose), pose[37], seeds, max_iter)
+    """Newton from each seed; a run that ends between the root test and STALLED gets max_iter more.
+
+    Next to a root with sigma_min below about 1e-6 Newton converges only linearly and can end at a
+    residual of 1e-9 a few 1e-5 rad from the root; a second run from there converges (two such roots
+    were missed in 20,000-configuration runs)."""
+    q, err = _chain.polish(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm),
+                           pose_T(pose), pose[37], seeds, max_iter)
+    stalled = np.nonzero((err >= STALL_FROM) & (err < STALLED))[0]
+    if stalled.shape[0]:
+        q2, err2 = _chain.polish(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm),
+                                 arm_er(arm), pose_T(pose), pose[37], q[stalled], max_iter)
+        for n in range(stalled.shape[0]):
+            if err2[n] < err[stalled[n]]:
+                q[stalled[n]] = q2[n]
+                err[stalled[n]] = err2[n]
+    return q, err
 
 
 @numba.njit(**_JIT)
