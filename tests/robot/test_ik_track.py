@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from lattebot.errors import LattebotError, UnreachableError
@@ -24,15 +24,27 @@ def _path(arm, seed: int, n: int = 120) -> tuple[np.ndarray, np.ndarray]:  # typ
 
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 10_000), side=st.sampled_from(["left", "right"]), frame=st.sampled_from(["flange", "tcp"]))
+@example(seed=5142, side="left", frame="flange")  # the held-psi path switches branch at sample 86
 def test_ik_track_is_ik_nearest_per_sample_bit_for_bit(seed: int, side: str, frame: str) -> None:
+    """Bit for bit the per-sample ik_nearest answers; where a path switches branch, the same error at
+    the same sample."""
     arm = yumi.arm(side)
     q, psi = _path(arm, seed)
     poses = arm.fk(q, frame=frame)
-    tracked = arm.ik_track(poses, q[0], psi, frame=frame, max_jump=0.5)
+    try:
+        tracked = arm.ik_track(poses, q[0], psi, frame=frame, max_jump=0.5)
+        failed_at, error = len(poses), None
+    except LattebotError as exc:
+        tracked, failed_at, error = None, exc.sample, type(exc)  # type: ignore[attr-defined]
     seed_q = q[0]
-    for k in range(len(poses)):
+    for k in range(failed_at):
         seed_q = arm.ik_nearest(poses[k], seed_q, frame=frame, psi=float(psi[k]), max_jump=0.5)
-        assert np.array_equal(tracked[k], seed_q)
+        if tracked is not None:
+            assert np.array_equal(tracked[k], seed_q)
+    if error is not None:
+        with pytest.raises(error):
+            arm.ik_nearest(poses[failed_at], seed_q, frame=frame, psi=float(psi[failed_at]), max_jump=0.5)
+        return
     assert np.abs(arm.fk(tracked, frame=frame)[:, :3, 3] - poses[:, :3, 3]).max() < 1e-9
 
 
