@@ -1,14 +1,9 @@
 """Compiled complete arm-angle IK: the (q2, q6) grid of closed-form subproblem chains, candidate
 cells, Newton polishing and the assembly of the answer, all in one call per pose.
 
-The geometry is explained in ``ik.py`` and ``docs/ik-design.md``. Per grid point the IK is a short
-composition of the IK-Geo subproblems of ``subproblems.py``:
-
-    h        the elbow axis, normal to the plane through X13, X57 and the arm-angle half-plane
-    q1       SP4   h . rot(H1, q1) axis3 = 0                         (two branches)
-    q3       SP1   rot(H3, q3) H4 = R02^T h
-    q4       SP1   rot(H4, q4) u = R03^T (X57 - o4)                  residual 1: the radii differ
-    q5, q7   SP1   after the wrist alignment                        residual 2: H5 . R47 H7 mismatch
+The geometry is explained in ``ik.py`` and ``docs/ik-design.md``. The chain at one grid point (h, then
+q1 by SP4, q3, q4, q5, q7 by SP1, two residuals) is ``_point.py``; the seeds near the wrist singularity
+that the grid cannot see come from the ridge search in ``_ridge.py``.
 
 Arrays: ``arm`` is the chain (H, O, flange, SEW points, limits) packed by ``_pack.pack_arm``, ``grid``
 the target-independent grid data packed by ``_pack.pack_grid``, ``pose`` one target (``_pack``).
@@ -26,7 +21,8 @@ from lattebot.robot import _vec as v3
 from lattebot.robot._pack import (arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0,
                                   grid_axis3, grid_R2, grid_w6, grid_X13, pose_e_ce,
                                   pose_n_sew, pose_o7, pose_R07, pose_T, shoulder_node, wrist_node)
-from lattebot.robot.subproblems import sp1_xy, sp4_cs
+from lattebot.robot._point import _node, point
+from lattebot.robot._ridge import RIDGE_Q6, RIDGE_TOL, ridge_seeds
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -41,69 +37,10 @@ MAX_ROOTS = 64
 CONTINUUM_SIGMA = 1e-7
 #: Roots with |q6| or |q2| below this (rad) get a Newton start at their wrist (shoulder) flip.
 FLIP_NEAR = 0.1
-#: Ridge seeds (ridge_seeds): the alignment residual's ridge is searched on the grid row nearest
-#: q6 = RIDGE_ROW (rad) by RIDGE_ITERS golden-section steps per interval (0.17 rad -> 3e-5 rad); roots
-#: with |q6| up to RIDGE_Q6 (rad) are seeded where the reach residual at the vertex is below RIDGE_TOL (m).
-RIDGE_ROW = 0.01
-RIDGE_ITERS = 14
-RIDGE_Q6 = 0.2
-RIDGE_TOL = 1e-2
-#: Refinements of a vertex root's (q2, q6) (_ridge_q6).
-RIDGE_ROUNDS = 2
 #: Newton runs that end with a residual in [STALL_FROM, STALLED) are run again (_polish_arm).
 STALL_FROM = 1e-11
 STALLED = 1e-6
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
-
-
-# ------------------------------------------------------------------ one grid point
-@numba.njit(**_JIT, inline="always")
-def _elbow_axis(n_sew, e_ce, X13, X57):  # type: ignore[no-untyped-def]
-    """The elbow axis h: normal to the plane through X13 and X57 that holds n_SEW, on e_CE's side."""
-    hdir = v3.cross(n_sew, v3.sub(X57, X13))
-    return v3.scale(math.copysign(1.0, v3.dot(hdir, e_ce)) / math.sqrt(v3.dot(hdir, hdir)), hdir)
-
-
-@numba.njit(**_JIT, inline="always")
-def _after_q1(H, O, R2, c1, s1, h, g0, z7, u, rad_u, d6):  # type: ignore[no-untyped-def]
-    """The chain after q1 (cos c1, sin s1): q3 by SP1, q4 by SP1, the two residuals.
-
-    g0 = X57 - o1 (the joint-1 origin), z7 the world axis 7; u, rad_u: the wrist meeting point seen from
-    joint 4 and its radius about H4; d6 = H5 . rot(H6, q6) H7. Returns (reach, alignment, x3, y3, x4, y4)
-    with q3 = atan2(y3, x3), q4 = atan2(y4, x4).
-    """
-    H1, H3, H4, H5 = v3.row(H, 0), v3.row(H, 2), v3.row(H, 3), v3.row(H, 4)
-    t4 = v3.mtv(R2, v3.rot_v(H1, c1, -s1, h))  # R02^T h
-    x3, y3 = sp1_xy(H4, t4, H3)
-    n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
-    c3, s3 = x3 * n3, y3 * n3
-    # w = X57 - o4, with o4 = o1 + R01 (D10 + R2 (D21 + R23 D32)); v = R03^T w
-    D = v3.axpy(1.0, v3.mv(R2, v3.axpy(1.0, v3.rot_v(H3, c3, s3, v3.sub(v3.row(O, 3), v3.row(O, 2))),
-                                       v3.sub(v3.row(O, 2), v3.row(O, 1)))), v3.sub(v3.row(O, 1), v3.row(O, 0)))
-    w = v3.sub(g0, v3.rot_v(H1, c1, s1, D))
-    v = v3.rot_v(H3, c3, -s3, v3.mtv(R2, v3.rot_v(H1, c1, -s1, w)))
-    v_ax = v3.dot(v, H4)
-    rad_v = math.sqrt(max(0.0, v3.dot(v, v) - v_ax * v_ax))
-    x4, y4 = sp1_xy(u, v, H4)
-    n4 = 1.0 / math.sqrt(x4 * x4 + y4 * y4)
-    c4, s4 = x4 * n4, y4 * n4
-    # alignment: H5 . R47 H7 = (rot(H4, q4) H5) . (R03^T z7) must equal H5 . rot(H6, q6) H7
-    z7_3 = v3.rot_v(H3, c3, -s3, v3.mtv(R2, v3.rot_v(H1, c1, -s1, z7)))
-    return rad_v - rad_u, v3.dot(v3.rot_v(H4, c4, s4, H5), z7_3) - d6, x3, y3, x4, y4
-
-
-@numba.njit(**_JIT, inline="always")
-def _node(H, O, z7, o7, n_sew, e_ce, R2, X13, axis3, lam7, u, rad_u, d6, branch):  # type: ignore[no-untyped-def]
-    """The two residuals at one grid node and SP4 branch, and whether it lies beyond SP4's fold:
-    (reach, alignment, fold). The q2 node is given as rot(H2, q2), X13 and axis 3 (R2 H3); the q6
-    node as lam7 (X57 along axis 7), u, rad_u and d6 (see _after_q1); z7, o7, n_sew, e_ce from the pose."""
-    X57 = v3.axpy(lam7, z7, o7)
-    h = _elbow_axis(n_sew, e_ce, X13, X57)
-    ca, sa, cb, sb, fold = sp4_cs(h, axis3, v3.row(H, 0), 0.0)
-    c1 = ca if branch == 0 else cb
-    s1 = sa if branch == 0 else sb
-    res = _after_q1(H, O, R2, c1, s1, h, v3.sub(X57, v3.row(O, 0)), z7, u, rad_u, d6)
-    return res[0], res[1], fold
 
 
 @numba.njit(**_JIT)
@@ -131,44 +68,6 @@ def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
                 r[b, 0, i, j] = r0
                 r[b, 1, i, j] = r1
                 r[b, 2, i, j] = 1.0 if fold else 0.0
-
-
-@numba.njit(**_JIT)
-def point(arm, pose, R2, X13, R6, lam7, lam5, branch, q_out):  # type: ignore[no-untyped-def]
-    """The chain at one (q2, q6) node (given as rot(H2, q2), X13, rot(H6, q6), lam7, lam5) and SP4 branch.
-
-    Returns (reach, alignment, beyond SP4's fold); with a non-empty q_out also writes q1, q3, q4, q5, q7
-    into it (q2 and q6 are the caller's).
-    """
-    H, O = arm_H(arm), arm_O(arm)
-    H1, H5, H7 = v3.row(H, 0), v3.row(H, 4), v3.row(H, 6)
-    z7, o7 = v3.mv(pose_R07(pose), H7), pose_o7(pose)
-    X57 = v3.axpy(lam7, z7, o7)
-    h = _elbow_axis(pose_n_sew(pose), pose_e_ce(pose), X13, X57)
-    ca, sa, cb, sb, fold = sp4_cs(h, v3.mv(R2, v3.row(H, 2)), H1, 0.0)
-    c1, s1 = (ca, sa) if branch == 0 else (cb, sb)
-    u = v3.axpy(lam5, H5, v3.sub(v3.row(O, 4), v3.row(O, 3)))
-    u_ax = v3.dot(u, v3.row(H, 3))
-    rad_u = math.sqrt(max(0.0, v3.dot(u, u) - u_ax * u_ax))
-    R6h7 = v3.mv(R6, H7)
-    r0, r1, x3, y3, x4, y4 = _after_q1(H, O, R2, c1, s1, h, v3.sub(X57, v3.row(O, 0)), z7, u, rad_u,
-                                       v3.dot(H5, R6h7))
-    if q_out.shape[0] > 0:
-        n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
-        c3, s3 = x3 * n3, y3 * n3
-        n4 = 1.0 / math.sqrt(x4 * x4 + y4 * y4)
-        c4, s4 = x4 * n4, y4 * n4
-        R07 = pose_R07(pose)
-        R03 = v3.mm(v3.mm(v3.rot_cs(H1, c1, s1), R2), v3.rot_cs(v3.row(H, 2), c3, s3))
-        R47 = v3.mtm(v3.mm(R03, v3.rot_cs(v3.row(H, 3), c4, s4)), R07)
-        q_out[0] = math.atan2(s1, c1)
-        q_out[2] = math.atan2(y3, x3)
-        q_out[3] = math.atan2(y4, x4)
-        x5, y5 = sp1_xy(R6h7, v3.mv(R47, H7), H5)  # q5 by SP1
-        q_out[4] = math.atan2(y5, x5)
-        x7, y7 = sp1_xy(v3.mtv(R6, H5), v3.mtv(R47, H5), H7)  # q7 by SP1
-        q_out[6] = -math.atan2(y7, x7)
-    return r0, r1, fold
 
 
 @numba.njit(**_JIT)
@@ -267,180 +166,6 @@ def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-unt
                 cells[count, 0], cells[count, 1], cells[count, 2] = i, j, b
                 count += 1
     return seeds[:count].copy(), cells[:count].copy()
-
-
-@numba.njit(**_JIT, inline="always")
-def _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-untyped-def]
-    """The alignment residual at (q2 = x, grid row j) on SP4 branch b; -inf beyond SP4's fold."""
-    R2, X13 = shoulder_node(H, O, x)
-    r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
-                         (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
-    return -math.inf if fold else r1
-
-
-@numba.njit(**_JIT, inline="always")
-def _ridge_reach(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-untyped-def]
-    """The reach residual at (q2 = x, grid row j) on SP4 branch b; NaN beyond SP4's fold."""
-    R2, X13 = shoulder_node(H, O, x)
-    r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
-                         (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
-    return math.nan if fold else r0
-
-
-@numba.njit(**_JIT)
-def _ridge_vertex(H, O, z7, o7, n_sew, e_ce, W, j, b, lo, hi, iters):  # type: ignore[no-untyped-def]
-    """The maximum of the alignment residual over q2 in [lo, hi] on grid row j, by golden section."""
-    g = 0.6180339887498949
-    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
-    fc = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, c)
-    fd = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, d)
-    for _ in range(iters):
-        if fc > fd:
-            hi, d, fd = d, c, fc
-            c = hi - g * (hi - lo)
-            fc = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, c)
-        else:
-            lo, c, fc = c, d, fd
-            d = lo + g * (hi - lo)
-            fd = _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, d)
-    return c if fc > fd else d
-
-
-@numba.njit(**_JIT)
-def _ridge_q6(arm, pose, b, x, q6, A, R, phi, rounds):  # type: ignore[no-untyped-def]
-    """Refine a root at the ridge's vertex: (q2*, q6) -> (q2*', q6'). At the current q6 the vertex of
-    the parabola through three points about x (1e-3, then 2e-4 rad apart) gives q2* and the ridge's
-    height h; then d6(q6') = d6(q6) + h, d6(q6) = A + R cos(q6 - phi), on q6's side of phi. The
-    vertex's angle alpha_min moves a little with q6, so the first estimate from the grid row can be off
-    by a few milliradians, enough to leave Newton's basin at a root with sigma_min ~ 1e-6.
-    Returns (q2*', q6'), q6' NaN where the ridge no longer reaches zero."""
-    H, O = arm_H(arm), arm_O(arm)
-    empty = np.empty(0)
-    side = 1.0 if q6 >= phi else -1.0
-    for _ in range(rounds):
-        R6, l7, l5 = wrist_node(H, O, q6)
-        h = 0.0
-        for d in (1e-3, 2e-4):
-            R2, X13 = shoulder_node(H, O, x - d)
-            _, ya, fa = point(arm, pose, R2, X13, R6, l7, l5, b, empty)
-            R2, X13 = shoulder_node(H, O, x)
-            _, yb, fb = point(arm, pose, R2, X13, R6, l7, l5, b, empty)
-            R2, X13 = shoulder_node(H, O, x + d)
-            _, yc, fc = point(arm, pose, R2, X13, R6, l7, l5, b, empty)
-            curv = ya - 2.0 * yb + yc
-            if fa or fb or fc or not curv < 0.0:  # beside SP4's fold, or no maximum: as it was
-                return x, q6
-            step = min(max(0.5 * d * (ya - yc) / curv, -2.0 * d), 2.0 * d)
-            x += step
-            h = yb - 0.125 * (ya - yc) * (ya - yc) / curv
-        cosine = (A + R * math.cos(q6 - phi) + h - A) / R
-        if not -1.0 <= cosine <= 1.0:
-            return x, math.nan
-        q6 = phi + side * math.acos(cosine)
-    return x, q6
-
-
-@numba.njit(**_JIT)
-def ridge_seeds(arm, grid, pose, r, q6_max, tol):  # type: ignore[no-untyped-def]
-    """Seeds at the vertex of the wrist-alignment residual's ridge near the wrist singularity.
-
-    Near q6 = 0 axes 5 and 7 are almost collinear, and the alignment residual compares the cosine of
-    the angle alpha(q2) between the elbow-side axis 5 and the target's axis 7 with cos(q6)
-    (d6 = H5 . rot(H6, q6) H7). Along q2, alpha has a sharp minimum: a ridge of the residual, a few
-    milliradians wide, which the grid's nodes (0.08 rad apart) straddle, so neither a corner test nor a
-    parabola through three nodes locates it. The roots near q6 = 0 sit at that vertex, with
-    cos(q6) = cos(alpha_min): the vertex is where the near-continuum of (q5, q7) touches the pose.
-
-    So on one grid row (RIDGE_ROW) each interval of q2 that may hold the maximum (the two cells about a
-    node above its neighbours, a cell across an edge of SP4's fold) is searched by golden section
-    for the vertex q2*; alpha_min barely depends on q6, so the root's q6 follows from
-    d6(q6) = d6(row) + residual(q2*), both signs, if |q6| <= q6_max. The chain at (q2*, q6) seeds
-    Newton when its reach residual is below ``tol`` (m). Returns seeds (K, 7).
-    """
-    H, O = arm_H(arm), arm_O(arm)
-    G2, G6 = grid[0], grid[1]
-    W = grid_w6(grid)
-    n2, n6 = r.shape[2], r.shape[3]
-    z7 = v3.mv(pose_R07(pose), v3.row(H, 6))
-    o7, e_ce, n_sew = pose_o7(pose), pose_e_ce(pose), pose_n_sew(pose)
-    j = 0
-    for k in range(n6):
-        if abs(G6[k, 0] - RIDGE_ROW) < abs(G6[j, 0] - RIDGE_ROW):
-            j = k
-    # d6(q6) = A + B cos q6 + D sin q6 (Rodrigues), = R cos(q6 - phi)
-    H5, H6, H7 = v3.row(H, 4), v3.row(H, 5), v3.row(H, 6)
-    A = v3.dot(H5, H6) * v3.dot(H6, H7)
-    B = v3.dot(H5, H7) - A
-    D = v3.dot(H5, v3.cross(H6, H7))
-    R, phi = math.hypot(B, D), math.atan2(D, B)
-    out = np.empty((24 * n2, 7))
-    count = 0
-    for b in range(2):
-        for i in range(n2):
-            for edge in (True, False):
-                # the interval of q2 to search, if any: across an edge of SP4's fold (nodes i, i + 1), or
-                # about a node above its neighbours (fold nodes and the row's ends count as below)
-                fi = r[b, 2, i, j] > 0.5
-                if edge:
-                    if i + 1 == n2 or fi == (r[b, 2, i + 1, j] > 0.5):
-                        continue
-                    lo, hi = G2[i, 0], G2[i + 1, 0]
-                else:
-                    y = r[b, 1, i, j]
-                    if fi or not (i == 0 or r[b, 2, i - 1, j] > 0.5 or r[b, 1, i - 1, j] <= y) or not (
-                            i == n2 - 1 or r[b, 2, i + 1, j] > 0.5 or r[b, 1, i + 1, j] <= y):
-                        continue
-                    lo, hi = G2[max(i - 1, 0), 0], G2[min(i + 1, n2 - 1), 0]
-                x = _ridge_vertex(H, O, z7, o7, n_sew, e_ce, W, j, b, lo, hi, RIDGE_ITERS)
-                if abs(x) < 1e-4:
-                    continue
-                R2, X13 = shoulder_node(H, O, x)
-                r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
-                                     (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
-                if fold or abs(r0) > tol:
-                    continue
-                # the vertex (roots where the near-continuum touches the pose), then where the reach
-                # residual vanishes on the ridge's flank (secant steps along the row)
-                for flank in (False, True):
-                    if flank:
-                        x_v = x
-                        for _ in range(2):
-                            r0b = _ridge_reach(H, O, z7, o7, n_sew, e_ce, W, j, b, x + 1e-5)
-                            if not (math.isfinite(r0b) and r0b != r0):
-                                break
-                            x -= r0 * 1e-5 / (r0b - r0)
-                            r0 = _ridge_reach(H, O, z7, o7, n_sew, e_ce, W, j, b, x)
-                        if not (math.isfinite(r0) and 1e-4 < abs(x - x_v) < 0.05 and abs(x) >= 1e-4):
-                            break
-                        R2, X13 = shoulder_node(H, O, x)
-                        r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, v3.mv(R2, v3.row(H, 2)), W[0, j],
-                                             (W[1, j], W[2, j], W[3, j]), W[4, j], W[5, j], b)
-                        if fold:
-                            break
-                    cosine = (W[5, j] + r1 - A) / R
-                    if not -1.0 <= cosine <= 1.0:
-                        continue
-                    half = math.acos(cosine)
-                    for q6_row in (phi - half, phi + half):
-                        # the estimate from the row, and (at the vertex) its refinement
-                        for refine in (False, True):
-                            x_s, q6 = x, q6_row
-                            if refine:
-                                if flank:
-                                    break
-                                x_s, q6 = _ridge_q6(arm, pose, b, x, q6_row, A, R, phi, RIDGE_ROUNDS)
-                                if abs(q6 - q6_row) < 1e-5:
-                                    break
-                            if not abs(q6) <= q6_max or abs(q6) < 1e-4 or abs(x_s) < 1e-4:
-                                continue
-                            R2, X13 = shoulder_node(H, O, x_s)
-                            R6, l7, l5 = wrist_node(H, O, q6)
-                            q = out[count]
-                            r0q, r1q, fold = point(arm, pose, R2, X13, R6, l7, l5, b, q)
-                            if not fold and abs(r0q) < tol:
-                                q[1], q[5] = x_s, q6
-                                count += 1
-    return out[:count].copy()
 
 
 @numba.njit(**_JIT, inline="always")
