@@ -1,14 +1,9 @@
 """Compiled complete arm-angle IK: the (q2, q6) grid of closed-form subproblem chains, candidate
 cells, Newton polishing and the assembly of the answer, all in one call per pose.
 
-The geometry is explained in ``ik.py`` and ``docs/ik-design.md``. Per grid point the IK is a short
-composition of the IK-Geo subproblems of ``subproblems.py``:
-
-    h        the elbow axis, normal to the plane through X13, X57 and the arm-angle half-plane
-    q1       SP4   h . rot(H1, q1) axis3 = 0                         (two branches)
-    q3       SP1   rot(H3, q3) H4 = R02^T h
-    q4       SP1   rot(H4, q4) u = R03^T (X57 - o4)                  residual 1: the radii differ
-    q5, q7   SP1   after the wrist alignment                        residual 2: H5 . R47 H7 mismatch
+The geometry is explained in ``ik.py`` and ``docs/ik-design.md``. The chain at one grid point (h, then
+q1 by SP4, q3, q4, q5, q7 by SP1, two residuals) is ``_point.py``; the seeds near the wrist singularity
+that the grid cannot see come from the ridge search in ``_ridge.py``.
 
 Arrays: ``arm`` is the chain (H, O, flange, SEW points, limits) packed by ``_pack.pack_arm``, ``grid``
 the target-independent grid data packed by ``_pack.pack_grid``, ``pose`` one target (``_pack``).
@@ -26,7 +21,8 @@ from lattebot.robot import _vec as v3
 from lattebot.robot._pack import (arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0,
                                   grid_axis3, grid_R2, grid_w6, grid_X13, pose_e_ce,
                                   pose_n_sew, pose_o7, pose_R07, pose_T, shoulder_node, wrist_node)
-from lattebot.robot.subproblems import sp1_xy, sp4_cs
+from lattebot.robot._point import _node, point
+from lattebot.robot._ridge import RIDGE_Q6, RIDGE_TOL, ridge_seeds
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -41,61 +37,10 @@ MAX_ROOTS = 64
 CONTINUUM_SIGMA = 1e-7
 #: Roots with |q6| or |q2| below this (rad) get a Newton start at their wrist (shoulder) flip.
 FLIP_NEAR = 0.1
-#: Ridge seeds (ridge_seeds) on the grid rows with |q6| up to RIDGE_Q6 (rad), where both residuals
-#: at the ridge's vertex are below RIDGE_TOL (m, resp. the alignment's cosine).
-RIDGE_Q6 = 0.06
-RIDGE_TOL = 3e-3
+#: Newton runs that end with a residual in [STALL_FROM, STALLED) are run again (_polish_arm).
+STALL_FROM = 1e-11
+STALLED = 1e-6
 PARTNER_STEPS = np.array([-3.0, -2.2, -1.5, -1.0, -0.6, -0.3, -0.1, -0.03, 0.03, 0.1, 0.3, 0.6, 1.0, 1.5, 2.2, 3.0])
-
-
-# ------------------------------------------------------------------ one grid point
-@numba.njit(**_JIT, inline="always")
-def _elbow_axis(n_sew, e_ce, X13, X57):  # type: ignore[no-untyped-def]
-    """The elbow axis h: normal to the plane through X13 and X57 that holds n_SEW, on e_CE's side."""
-    hdir = v3.cross(n_sew, v3.sub(X57, X13))
-    return v3.scale(math.copysign(1.0, v3.dot(hdir, e_ce)) / math.sqrt(v3.dot(hdir, hdir)), hdir)
-
-
-@numba.njit(**_JIT, inline="always")
-def _after_q1(H, O, R2, c1, s1, h, g0, z7, u, rad_u, d6):  # type: ignore[no-untyped-def]
-    """The chain after q1 (cos c1, sin s1): q3 by SP1, q4 by SP1, the two residuals.
-
-    g0 = X57 - o1 (the joint-1 origin), z7 the world axis 7; u, rad_u: the wrist meeting point seen from
-    joint 4 and its radius about H4; d6 = H5 . rot(H6, q6) H7. Returns (reach, alignment, x3, y3, x4, y4)
-    with q3 = atan2(y3, x3), q4 = atan2(y4, x4).
-    """
-    H1, H3, H4, H5 = v3.row(H, 0), v3.row(H, 2), v3.row(H, 3), v3.row(H, 4)
-    t4 = v3.mtv(R2, v3.rot_v(H1, c1, -s1, h))  # R02^T h
-    x3, y3 = sp1_xy(H4, t4, H3)
-    n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
-    c3, s3 = x3 * n3, y3 * n3
-    # w = X57 - o4, with o4 = o1 + R01 (D10 + R2 (D21 + R23 D32)); v = R03^T w
-    D = v3.axpy(1.0, v3.mv(R2, v3.axpy(1.0, v3.rot_v(H3, c3, s3, v3.sub(v3.row(O, 3), v3.row(O, 2))),
-                                       v3.sub(v3.row(O, 2), v3.row(O, 1)))), v3.sub(v3.row(O, 1), v3.row(O, 0)))
-    w = v3.sub(g0, v3.rot_v(H1, c1, s1, D))
-    v = v3.rot_v(H3, c3, -s3, v3.mtv(R2, v3.rot_v(H1, c1, -s1, w)))
-    v_ax = v3.dot(v, H4)
-    rad_v = math.sqrt(max(0.0, v3.dot(v, v) - v_ax * v_ax))
-    x4, y4 = sp1_xy(u, v, H4)
-    n4 = 1.0 / math.sqrt(x4 * x4 + y4 * y4)
-    c4, s4 = x4 * n4, y4 * n4
-    # alignment: H5 . R47 H7 = (rot(H4, q4) H5) . (R03^T z7) must equal H5 . rot(H6, q6) H7
-    z7_3 = v3.rot_v(H3, c3, -s3, v3.mtv(R2, v3.rot_v(H1, c1, -s1, z7)))
-    return rad_v - rad_u, v3.dot(v3.rot_v(H4, c4, s4, H5), z7_3) - d6, x3, y3, x4, y4
-
-
-@numba.njit(**_JIT, inline="always")
-def _node(H, O, z7, o7, n_sew, e_ce, R2, X13, axis3, lam7, u, rad_u, d6, branch):  # type: ignore[no-untyped-def]
-    """The two residuals at one grid node and SP4 branch, and whether it lies beyond SP4's fold:
-    (reach, alignment, fold). The q2 node is given as rot(H2, q2), X13 and axis 3 (R2 H3); the q6
-    node as lam7 (X57 along axis 7), u, rad_u and d6 (see _after_q1); z7, o7, n_sew, e_ce from the pose."""
-    X57 = v3.axpy(lam7, z7, o7)
-    h = _elbow_axis(n_sew, e_ce, X13, X57)
-    ca, sa, cb, sb, fold = sp4_cs(h, axis3, v3.row(H, 0), 0.0)
-    c1 = ca if branch == 0 else cb
-    s1 = sa if branch == 0 else sb
-    res = _after_q1(H, O, R2, c1, s1, h, v3.sub(X57, v3.row(O, 0)), z7, u, rad_u, d6)
-    return res[0], res[1], fold
 
 
 @numba.njit(**_JIT)
@@ -123,44 +68,6 @@ def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
                 r[b, 0, i, j] = r0
                 r[b, 1, i, j] = r1
                 r[b, 2, i, j] = 1.0 if fold else 0.0
-
-
-@numba.njit(**_JIT)
-def point(arm, pose, R2, X13, R6, lam7, lam5, branch, q_out):  # type: ignore[no-untyped-def]
-    """The chain at one (q2, q6) node (given as rot(H2, q2), X13, rot(H6, q6), lam7, lam5) and SP4 branch.
-
-    Returns (reach, alignment, beyond SP4's fold); with a non-empty q_out also writes q1, q3, q4, q5, q7
-    into it (q2 and q6 are the caller's).
-    """
-    H, O = arm_H(arm), arm_O(arm)
-    H1, H5, H7 = v3.row(H, 0), v3.row(H, 4), v3.row(H, 6)
-    z7, o7 = v3.mv(pose_R07(pose), H7), pose_o7(pose)
-    X57 = v3.axpy(lam7, z7, o7)
-    h = _elbow_axis(pose_n_sew(pose), pose_e_ce(pose), X13, X57)
-    ca, sa, cb, sb, fold = sp4_cs(h, v3.mv(R2, v3.row(H, 2)), H1, 0.0)
-    c1, s1 = (ca, sa) if branch == 0 else (cb, sb)
-    u = v3.axpy(lam5, H5, v3.sub(v3.row(O, 4), v3.row(O, 3)))
-    u_ax = v3.dot(u, v3.row(H, 3))
-    rad_u = math.sqrt(max(0.0, v3.dot(u, u) - u_ax * u_ax))
-    R6h7 = v3.mv(R6, H7)
-    r0, r1, x3, y3, x4, y4 = _after_q1(H, O, R2, c1, s1, h, v3.sub(X57, v3.row(O, 0)), z7, u, rad_u,
-                                       v3.dot(H5, R6h7))
-    if q_out.shape[0] > 0:
-        n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
-        c3, s3 = x3 * n3, y3 * n3
-        n4 = 1.0 / math.sqrt(x4 * x4 + y4 * y4)
-        c4, s4 = x4 * n4, y4 * n4
-        R07 = pose_R07(pose)
-        R03 = v3.mm(v3.mm(v3.rot_cs(H1, c1, s1), R2), v3.rot_cs(v3.row(H, 2), c3, s3))
-        R47 = v3.mtm(v3.mm(R03, v3.rot_cs(v3.row(H, 3), c4, s4)), R07)
-        q_out[0] = math.atan2(s1, c1)
-        q_out[2] = math.atan2(y3, x3)
-        q_out[3] = math.atan2(y4, x4)
-        x5, y5 = sp1_xy(R6h7, v3.mv(R47, H7), H5)  # q5 by SP1
-        q_out[4] = math.atan2(y5, x5)
-        x7, y7 = sp1_xy(v3.mtv(R6, H5), v3.mtv(R47, H5), H7)  # q7 by SP1
-        q_out[6] = -math.atan2(y7, x7)
-    return r0, r1, fold
 
 
 @numba.njit(**_JIT)
@@ -261,48 +168,6 @@ def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-unt
     return seeds[:count].copy(), cells[:count].copy()
 
 
-@numba.njit(**_JIT)
-def ridge_seeds(arm, grid, pose, r, q6_max, tol):  # type: ignore[no-untyped-def]
-    """Seeds on the ridge of the wrist-alignment residual near the wrist singularity (|q6| <= q6_max).
-
-    There axes 5 and 7 are almost collinear and the alignment residual is about
-    c q6^2 - a (q2 - q2*)^2 (a cosine compared with a cosine): it only reaches zero within about |q6|
-    of a ridge line q2 = q2*, a sliver far narrower than a grid cell whose corners all lie below zero,
-    so no corner test sees it. Along each grid row near q6 = 0 the residual is a parabola in q2; the
-    vertex of the one through a local maximum and its neighbours gives q2*, and the chain there seeds
-    Newton when both residuals are within ``tol`` of zero. Returns seeds (K, 7).
-    """
-    H, O = arm_H(arm), arm_O(arm)
-    G2, G6 = grid[0], grid[1]
-    n2, n6 = r.shape[2], r.shape[3]
-    out = np.empty((2 * n6 * n2, 7))
-    count = 0
-    for j in range(n6):
-        if abs(G6[j, 0]) > q6_max:
-            continue
-        R6 = v3.mat_row(G6[:, 1:10], j)
-        for b in range(2):
-            for i in range(1, n2 - 1):
-                y0, y1, y2 = r[b, 1, i - 1, j], r[b, 1, i, j], r[b, 1, i + 1, j]
-                if not (y1 >= y0 and y1 >= y2):
-                    continue
-                x0, x1, x2 = G2[i - 1, 0], G2[i, 0], G2[i + 1, 0]
-                d1 = (y1 - y0) / (x1 - x0)
-                curv = ((y2 - y1) / (x2 - x1) - d1) / (x2 - x0)
-                if not curv < 0.0:
-                    continue
-                x = 0.5 * (x0 + x1 - d1 / curv)  # the parabola's vertex
-                if abs(x) < 1e-4 or not x0 <= x <= x2:
-                    continue
-                R2, X13 = shoulder_node(H, O, x)
-                q = out[count]
-                r0, r1, fold = point(arm, pose, R2, X13, R6, G6[j, 10], G6[j, 11], b, q)
-                if abs(r0) < tol and abs(r1) < tol and not fold:
-                    q[1], q[5] = x, G6[j, 0]
-                    count += 1
-    return out[:count].copy()
-
-
 @numba.njit(**_JIT, inline="always")
 def _wrap(x):  # type: ignore[no-untyped-def]
     return (x + math.pi) % (2.0 * math.pi) - math.pi
@@ -336,8 +201,22 @@ def first_of_duplicates(q, tol):  # type: ignore[no-untyped-def]
 
 @numba.njit(**_JIT)
 def _polish_arm(arm, pose, seeds, max_iter):  # type: ignore[no-untyped-def]
-    return _chain.polish(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm),
-                         pose_T(pose), pose[37], seeds, max_iter)
+    """Newton from each seed; a run that ends between the root test and STALLED gets max_iter more.
+
+    Next to a root with sigma_min below about 1e-6 Newton converges only linearly and can end at a
+    residual of 1e-9 a few 1e-5 rad from the root; a second run from there converges (two such roots
+    were missed in 20,000-configuration runs)."""
+    q, err = _chain.polish(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm), arm_er(arm),
+                           pose_T(pose), pose[37], seeds, max_iter)
+    stalled = np.nonzero((err >= STALL_FROM) & (err < STALLED))[0]
+    if stalled.shape[0]:
+        q2, err2 = _chain.polish(arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm), arm_S(arm), arm_W0(arm),
+                                 arm_er(arm), pose_T(pose), pose[37], q[stalled], max_iter)
+        for n in range(stalled.shape[0]):
+            if err2[n] < err[stalled[n]]:
+                q[stalled[n]] = q2[n]
+                err[stalled[n]] = err2[n]
+    return q, err
 
 
 @numba.njit(**_JIT)
