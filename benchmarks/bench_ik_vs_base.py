@@ -41,6 +41,13 @@ def found(Q: np.ndarray, q: np.ndarray) -> bool:
     return len(Q) > 0 and bool((np.abs(wrap_to_pi(Q - q)).max(axis=1) < 1e-6).any())
 
 
+def _timed_ik(arm, T: np.ndarray, psi: float) -> tuple[np.ndarray, float]:  # type: ignore[no-untyped-def]
+    """arm.ik(T, psi) and its wall time (s)."""
+    t0 = time.perf_counter()
+    Q = arm.ik(T, psi)
+    return Q, time.perf_counter() - t0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("base", type=Path, help="a directory holding the earlier commit's lattebot/ (git archive)")
@@ -63,19 +70,9 @@ def main() -> None:
             # alternate which goes first: in a fixed order the first call of each pair ran about 2x
             # slower, even with the same code on both sides (bench_ik_vs_base.py against a copy of itself)
             if i % 2:
-                t0 = time.perf_counter()
-                Qa = A.ik(T[i], psi[i])
-                t1 = time.perf_counter()
-                Qb = B.ik(T[i], psi[i])
-                t2 = time.perf_counter()
-                ta[i], tb[i] = t1 - t0, t2 - t1
+                (Qa, ta[i]), (Qb, tb[i]) = _timed_ik(A, T[i], psi[i]), _timed_ik(B, T[i], psi[i])
             else:
-                t0 = time.perf_counter()
-                Qb = B.ik(T[i], psi[i])
-                t1 = time.perf_counter()
-                Qa = A.ik(T[i], psi[i])
-                t2 = time.perf_counter()
-                tb[i], ta[i] = t1 - t0, t2 - t1
+                (Qb, tb[i]), (Qa, ta[i]) = _timed_ik(B, T[i], psi[i]), _timed_ik(A, T[i], psi[i])
             same += len(Qa) == len(Qb) and (len(Qa) == 0 or float(np.abs(Qa - Qb).max()) < 1e-9)
             missed_a += not found(Qa, q[i])
             missed_b += not found(Qb, q[i])
