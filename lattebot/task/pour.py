@@ -33,6 +33,7 @@ from lattebot.task.flow_control import (FlowController, PourWeigher, ThreeStageL
 from lattebot.task.pour_plan import (LEAD_IN_S, LEFT_IN_PITCHER_ML, PLAN_RATE, PourPlan, PourStation, plan_pour,
                                      robot_program, spout_direction)
 from lattebot.task.skills import (GRAVITY, PLANNING_LIMITS, PREFERRED_PSI, BrewState, StepFailed, event, force_world,
+                                  milk_tilt_bound, pitcher_tilts,
                                   held_sides, hold_capsule, ik_near, joint_move, tcp_pose)
 from lattebot.task.scenario import Scenario
 from lattebot.task.steps import MILK_DENSITY
@@ -64,6 +65,11 @@ POUR_MARGIN_WEIGHT = 0.1
 #: How the pitcher leaves the cup after the pour: first backed away along the pour direction and
 #: raised, tilted back by (m, m, deg), then stood upright further out and higher (m, m).
 BACK_AWAY = (0.08, 0.04, 25.0)
+#: A pour that weighs less than this share of its plan did not make the latte (the milk went
+#: elsewhere: on the table, or it stayed in a pitcher that turned in the gripper).
+POUR_SHORTFALL = 0.8
+#: Samples of the straight joint line to the pour start on which the pitcher's tilt is checked.
+APPROACH_TILT_SAMPLES = 40
 STAND_UPRIGHT = (0.12, 0.06)
 #: Finger targets (m) while both grippers squeeze through the pour.
 SQUEEZE = np.array([-0.02, -0.02])
@@ -165,6 +171,7 @@ def pour(cell: Cell, world: World, st: BrewState) -> Poured:
     st.cm.hold("left", None)  # from here the pour model keeps the pitcher clear of the cup
     joint_move(cell, world, st, start.q, "bringing the pitcher to the cup")
     executed = run_pour(cell, world, st, plan, start, cup_shift)
+    st.pitcher_milk_ml = max(0.0, st.milk_ml - executed.weighed_ml)
     # Back away from the cup along the pour direction, then stand the pitcher upright. The
     # capsules are too coarse this close to the cup: the world's meshes check these moves.
     st.cm.hold("right", None)
@@ -183,6 +190,9 @@ def pour(cell: Cell, world: World, st: BrewState) -> Poured:
     joint_move(cell, world, st, q, "standing the pitcher upright")
     hold_capsule(world, st, "right")
     hold_capsule(world, st, "left")
+    if executed.weighed_ml < POUR_SHORTFALL * executed.planned_ml:
+        raise StepFailed(f"the pour weighed {executed.weighed_ml:.0f} ml of the {executed.planned_ml:.0f} ml planned "
+                         f"(at least {POUR_SHORTFALL:.0%} must reach the cup): the milk went elsewhere")
     return Poured(executed, sigma)
 
 
@@ -234,8 +244,16 @@ def pour_start(cell: Cell, world: World, st: BrewState, plan: PourPlan) -> PourS
         return {"cup": np.array([plan.cup_pose(k) for k in sel]), "pitcher": np.array([plan.pitcher_pose(k) for k in sel])}
 
     coarse, fine = vessels_along(POUR_COARSE_PROPS_STRIDE), vessels_along(POUR_FINE_PROPS_STRIDE)
+    q_right = cell.measured_q()[7:]
+    s = np.linspace(0.0, 1.0, APPROACH_TILT_SAMPLES)[:, None]
     for _, ql, psil, qal in options["left"]:
         for _, qr, psir, qar in options["right"]:
+            # The joint move to the pour start must not tip the milk out on its way (a wrist turning
+            # through a steep tilt between two near-upright ends).
+            tilt = pitcher_tilts(world, q_right + s * (qr - q_right))
+            if tilt.max() > milk_tilt_bound(st, (float(tilt[0]), float(tilt[-1]))):
+                why.append(f"the pitcher would tilt {tilt.max():.0f} deg on its way to the pour start")
+                continue
             both = np.hstack([qal, qar])[::POUR_SEARCH_STRIDE]
             hits = st.pour_cm.check(both)
             if hits:

@@ -15,7 +15,8 @@ from typing import Callable
 
 import numpy as np
 
-from lattebot.errors import LattebotError
+from lattebot.errors import InputError, LattebotError
+from lattebot.latte.pitcher import Pitcher
 from lattebot.motion import cartesian, planner
 from lattebot.motion.collision import CollisionModel
 from lattebot.motion.ik_select import ik_near as _ik_near
@@ -29,6 +30,7 @@ from lattebot.robot.frames import GRAVITY  # noqa: F401  (re-exported for the st
 from lattebot.robot.frames import body_to_table, table_to_body
 from lattebot.robot.geometry import transform
 from lattebot.task.cell import GRIP_COMMAND, Cell, Monitor, Wrench
+from lattebot.task.pour_plan import stop_tilt
 from lattebot.task.escape import EscapeModel, completed_part, escape_clear
 from lattebot.task.recipe import APPROACH_HEIGHT, BrewReport, Event
 from lattebot.task.scenario import Scenario
@@ -55,6 +57,10 @@ VESSEL_OF = {"left": "cup", "right": "pitcher"}
 HELD_CAPSULE_MARGIN = 0.005
 #: A gripper closed with a measured opening above this (m) holds something.
 HOLDS_SOMETHING = 0.001
+#: A move may tilt the held pitcher this far (deg) beyond the steeper of its two ends; past that,
+#: and past the pour model's stop tilt for the milk it holds, the milk would leave the pitcher.
+MOVE_TILT_SLACK_DEG = 1.0
+_POUR_MODEL = Pitcher()
 
 
 class StepFailed(LattebotError):
@@ -79,6 +85,10 @@ class BrewState:
     cup_xy: np.ndarray | None = None
     shot_ml: float = 0.0
     milk_ml: float = 0.0
+    #: The milk in the pitcher the right hand holds (ml, as weighed: at the lift, less what the pour
+    #: weighed); None while the right hand holds no pitcher. Every move keeps it in
+    #: (:func:`check_milk_stays_in`).
+    pitcher_milk_ml: float | None = None
     results: dict = field(default_factory=dict)
     #: In a safe stop every line and joint move is an escape (:mod:`lattebot.task.escape`): it may
     #: start where the failure left the arms, too close to something, if it gets no closer.
@@ -240,6 +250,7 @@ def joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what
                                              cell.gripper_command(), clear, wide)
     except PlanningError as exc:
         raise StepFailed(f"cannot plan {what}: {exc}") from None
+    check_milk_stays_in(world, st, plan.trajectory.q, what)
     if plan.detour == "raised":
         event(cell, st, "detour", f"{what}: {plan.avoided}; went through a raised via point")
     elif plan.detour == "wide":
@@ -263,7 +274,38 @@ def line(cell: Cell, world: World, st: BrewState, side: str, T_goal_table: np.nd
     clash = clear(traj.q)
     if clash is not None:
         raise StepFailed(f"cannot plan {what}: {clash}")
+    check_milk_stays_in(world, st, traj.q, what)
     execute(cell, st, traj, what, monitor)
+
+
+def pitcher_tilts(world: World, q_right: np.ndarray) -> np.ndarray:
+    """The pitcher's tilt from upright (deg) held in the right gripper at joints (N, 7) rad."""
+    T = yumi.arm("right").fk(np.atleast_2d(q_right), frame="tcp") @ np.linalg.inv(world.grips.pitcher)
+    return np.degrees(np.arccos(np.clip(T[:, 2, 2], -1.0, 1.0)))
+
+
+def milk_tilt_bound(st: BrewState, ends_deg: tuple[float, float]) -> float:
+    """The steepest tilt (deg) a move with these end tilts may give the held pitcher: the pour
+    model's stop tilt for the milk it holds (its onset of flow less a margin), or the steeper end
+    plus :data:`MOVE_TILT_SLACK_DEG` (a move that starts where the pour ended); 180 when empty."""
+    try:
+        onset = stop_tilt(_POUR_MODEL, float(st.pitcher_milk_ml or 0.0))
+    except InputError:  # too little milk to flow at any tilt
+        return 180.0
+    return max(onset, max(ends_deg) + MOVE_TILT_SLACK_DEG)
+
+
+def check_milk_stays_in(world: World, st: BrewState, q: np.ndarray, what: str) -> None:
+    """Refuse a joint path (N, 14) that would tip the held pitcher's milk out on the way (joint
+    interpolation can turn a wrist through a steep tilt between two upright ends); nothing moves."""
+    if st.pitcher_milk_ml is None or st.escaping:
+        return
+    tilt = pitcher_tilts(world, q[::5, 7:])
+    bound = milk_tilt_bound(st, (float(tilt[0]), float(pitcher_tilts(world, q[-1, 7:])[0])))
+    k = int(np.argmax(tilt))
+    if tilt[k] > bound:
+        raise StepFailed(f"cannot plan {what}: the pitcher would tilt {tilt[k]:.0f} deg on the way, past the "
+                         f"{bound:.0f} deg that keeps its {st.pitcher_milk_ml:.0f} ml of milk in")
 
 
 def move_above(cell: Cell, world: World, st: BrewState, side: str, T_grasp_table: np.ndarray, what: str,

@@ -331,6 +331,7 @@ def pick_pitcher(cell: Cell, world: World, st: BrewState) -> PitcherPicked:
     if m < empty * PITCHER_LIFT_MIN:
         raise StepFailed(f"the pitcher lift failed: the sensor feels {m * 1e3:.0f} g")
     st.milk_ml = (m - empty) / (MILK_DENSITY * 1e-6)
+    st.pitcher_milk_ml = st.milk_ml
     hold_capsule(world, st, "right")
     return PitcherPicked(m, st.milk_ml)
 
@@ -395,6 +396,8 @@ def set_down(cell: Cell, world: World, st: BrewState, side: str, T_grasp: np.nda
                     slow_from=SET_DOWN_SLOW_FROM, slow_speed=SET_DOWN_SLOW_SPEED)
     world.place("cup" if side == "left" else "pitcher", held_vessel_pose(cell, world, side))
     cell.open_gripper(side, GRASP_OPENING)
+    if side == "right":
+        st.pitcher_milk_ml = None
     retreat(cell, world, st, side)
 
 
