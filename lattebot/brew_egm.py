@@ -140,6 +140,12 @@ def brew_over_egm(scenario, scenario_path: str | None, out: Path, robot: str | N
             else:
                 summary = vy.stop()
     run = _Run(_Record(cell.record()), _executed_pour(vy))
+    stop = summary.get("motion_supervision")
+    if stop:  # the controller's collision detection ended EGM: say what touched what
+        rep.success = False
+        rep.failure = (f"{rep.failure}; " if rep.failure else "") + (
+            f"the robot's motion supervision stopped the arms: {stop['robot_body']} touched {stop['touched']} "
+            f"with {stop['force_n']:.0f} N at robot time {stop['t']:.2f} s")
     truth = summary.get("world", {})
     if truth:
         rep.poured_ml = round(truth["poured_ml"], 2)

@@ -20,12 +20,12 @@ from lattebot.robot.description import SMART_GRIPPER_MASS
 from lattebot.sim.cell import MujocoCell
 from lattebot.sim.contact_log import ContactLog
 from lattebot.sim.joblog import JobLog  # noqa: F401  (the brew's public log)
-from lattebot.sim.milk_transfer import PourPlant
+from lattebot.sim.milk_transfer import PourPlant, SpillWatch
 from lattebot.sim.scene import COFFEE_DENSITY, FULL_PITCHER_KG, GRAVITY, FTConfig, SceneConfig, Workcell
 from lattebot.sim.world import MujocoWorld
 from lattebot.task import recipe
 from lattebot.task.brew import run_recipe
-from lattebot.task.recipe import BrewReport
+from lattebot.task.recipe import BrewReport, Event
 from lattebot.task.scenario import Faults, Placement, Scenario
 from lattebot.task.skills import BrewState, StepFailed  # noqa: F401  (re-exported)
 
@@ -89,6 +89,8 @@ class Brew:
         self.world = MujocoWorld(self.cell, scenario.cup, scenario.pitcher)
         self.pour_plant = PourPlant(self.cell, (self.world.grips.cup, self.world.grips.pitcher), self.robot.rate)
         self.robot.stream_observers.append(self.pour_plant)
+        self.spill_watch = SpillWatch(self.cell, self.pour_plant, self.robot.rate)
+        self.cell.observers.append(self.spill_watch)
         self.report = BrewReport(pattern=scenario.pattern)
         self.report.cup_position_true = [round(true_cup.x, 5), round(true_cup.y, 5)]
         self.progress = progress
@@ -117,6 +119,12 @@ class Brew:
         if ex is not None:
             self.report.poured_ml = round(ex["poured_ml"], 2)
             self.report.spilled_ml = round(ex["spilled_ml"], 2)
+        watch = self.spill_watch
+        if watch.first is not None:
+            self.report.spilled_ml = round(self.report.spilled_ml + watch.spilled_ml, 2)
+            self.report.events.append(Event(round(watch.first[0] - self.state.t0, 3), "warning",
+                                            f"{watch.spilled_ml:.1f} ml of milk left the pitcher outside the pour "
+                                            f"(tilted {watch.first[1]:.0f} deg): on the table"))
         self._contact_peaks()
         return self.report
 

@@ -13,8 +13,11 @@ angles in degrees, volumes in ml, flows in ml/s.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from lattebot.latte.pitcher import Pitcher
 from lattebot.latte.transfer import PourSample, transfer_step  # noqa: F401
 from lattebot.sim.scene import COFFEE_DENSITY, MILK_DENSITY, Workcell
 from lattebot.task.pour_plan import PourPlan, lip_local, rot_z
@@ -77,6 +80,8 @@ class PourPlant:
         self.cell, self.grips, self.rate = cell, grips, rate
         self.transfer: MilkTransfer | None = None
         self.record: dict | None = None
+        #: Whether a pour stream is under way (its first setpoint seen, its last not yet).
+        self.pouring = False
 
     def __call__(self, context: object, k: int, last: bool) -> None:
         if not isinstance(context, PourPlan):
@@ -84,6 +89,7 @@ class PourPlant:
         if self.transfer is None or self.transfer.plan is not context:
             self.transfer = MilkTransfer(self.cell, context, self.grips, self.rate)
             self.record = {f: [] for f in self.FIELDS}
+        self.pouring = not last
         s = self.transfer.step(k, last=last)
         for f, v in zip(self.FIELDS, (k * (1.0 / self.rate), s.x, s.y, s.height, s.flow, s.cup_tilt, s.cup_in_hand,
                                       s.pitcher_in_hand)):
@@ -98,3 +104,39 @@ class PourPlant:
         out.update(poured_ml=float(np.sum(out["flow"]) * (1.0 / self.rate)), spilled_ml=self.transfer.spilled_ml,
                    cup_ml=self.transfer.cup_ml)
         return out
+
+
+class SpillWatch:
+    """Milk that leaves the pitcher outside a pour, a workcell observer: the pour plant moves the
+    milk during a pour stream; at every other period a pitcher tilted past the pour model's onset of
+    flow for the milk it holds pours it onto the table (a move that tipped it, a knocked pitcher).
+    ``spilled_ml`` is the total, ``first`` (time s, tilt deg) when it began; None if never."""
+
+    #: Below this tilt (deg) no fill of the pitcher flows: the per-period check ends there.
+    QUICK_TILT_DEG = 20.0
+
+    def __init__(self, cell: Workcell, plant: PourPlant, rate: float) -> None:
+        import mujoco
+
+        self.cell, self.plant, self.dt = cell, plant, 1.0 / rate
+        self.pitcher = Pitcher()
+        self._bid = mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_BODY, "pitcher")
+        self._cos_quick = math.cos(math.radians(self.QUICK_TILT_DEG))
+        self.spilled_ml = 0.0
+        self.first: tuple[float, float] | None = None
+
+    def __call__(self, servo) -> None:  # type: ignore[no-untyped-def]
+        if self.plant.pouring:
+            return
+        cos_tilt = float(self.cell.data.xmat[self._bid][8])
+        milk = self.cell.liquid_ml["pitcher"]
+        if cos_tilt > self._cos_quick or milk <= 0.0:
+            return
+        tilt = math.degrees(math.acos(max(-1.0, cos_tilt)))
+        vol = min(self.pitcher.flow(tilt, milk) * self.dt, milk)
+        if vol <= 0.0:
+            return
+        if self.first is None:
+            self.first = (float(self.cell.data.time), tilt)
+        self.spilled_ml += vol
+        self.cell.set_liquid("pitcher", milk - vol, MILK_DENSITY)

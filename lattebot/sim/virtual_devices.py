@@ -122,8 +122,9 @@ class EspressoIO:
 
 
 class WorldPour:
-    """Milk moves from when the pitcher is first tilted past ``TILT_DEG`` until it has stayed below
-    it for ``END_S`` s (one pour per job; see the module docstring). The vessels' masses follow every
+    """Milk moves whenever the pitcher is tilted past ``TILT_DEG``; the executed pour is recorded
+    from the first such tilt until the tilt has stayed below it for ``END_S`` s (one recorded pour
+    per job; milk a later tip pours is counted in ``after_ml`` and the totals, not recorded). The vessels' masses follow every
     ``MASS_EVERY`` cycles; ``record`` holds the executed pour per cycle, contiguous (as
     :class:`lattebot.sim.milk_transfer.PourPlant` records it)."""
 
@@ -146,12 +147,22 @@ class WorldPour:
         self.t0 = 0.0
         self.below = 0
         self.finished = False
+        #: Milk (ml) that left the pitcher after the recorded pour ended (a later tip).
+        self.after_ml = 0.0
+        self._last_vol = 0.0
 
     def cycle(self, t: float) -> None:
         d = self.cell.data
         Rp = d.xmat[self._bid["pitcher"]].reshape(3, 3)
         tilt = math.degrees(math.acos(float(np.clip(Rp[2, 2], -1, 1))))
-        if self.finished or self.record is None and tilt < self.TILT_DEG:
+        if self.finished:  # after the pour, a tipped pitcher still pours (onto the table, most likely)
+            if tilt >= self.TILT_DEG:
+                self._transfer(Rp)
+                self.after_ml += self._last_vol
+                if self.k % self.MASS_EVERY == 0:
+                    self._masses()
+            return
+        if self.record is None and tilt < self.TILT_DEG:
             return
         self.below = self.below + 1 if tilt < self.TILT_DEG else 0
         if self.below * self.dt > self.END_S:  # the pour is over: the record ends where the tilt fell
@@ -167,6 +178,16 @@ class WorldPour:
             self.level0 = float(self.cup.level_at(self.cup_ml))
             self.record = {f: [] for f in self.FIELDS}
             self.t0 = t
+        s = self._transfer(Rp)
+        if self.k % self.MASS_EVERY == 0:
+            self._masses()
+        for f, v in zip(self.FIELDS, (t - self.t0, s.x, s.y, s.height, s.flow, s.cup_tilt, s.cup_in_hand,
+                                      s.pitcher_in_hand)):
+            self.record[f].append(v)
+
+    def _transfer(self, Rp: np.ndarray):  # type: ignore[no-untyped-def]
+        """One cycle's milk moved (into the cup or onto the table); the sample."""
+        d = self.cell.data
         R_tcp = [d.site_xmat[s].reshape(3, 3) for s in self._tcp]
         s, vol, into = transfer_step(self.pitcher, self.cup, Rp, d.xpos[self._bid["pitcher"]],
                                      d.xmat[self._bid["cup"]].reshape(3, 3), d.xpos[self._bid["cup"]], R_tcp,
@@ -176,12 +197,9 @@ class WorldPour:
         else:
             self.spilled_ml += vol
         self.milk_ml -= vol
+        self._last_vol = vol
         self.k += 1
-        if self.k % self.MASS_EVERY == 0:
-            self._masses()
-        for f, v in zip(self.FIELDS, (t - self.t0, s.x, s.y, s.height, s.flow, s.cup_tilt, s.cup_in_hand,
-                                      s.pitcher_in_hand)):
-            self.record[f].append(v)
+        return s
 
     def _masses(self) -> None:
         self.cell.set_liquid("pitcher", max(self.milk_ml, 0.0), MILK_DENSITY)
@@ -192,5 +210,6 @@ class WorldPour:
         if self.record is None:
             return None
         out: dict = {k: np.asarray(v) for k, v in self.record.items()}
-        out.update(poured_ml=float(np.sum(out["flow"]) * self.dt), spilled_ml=self.spilled_ml, cup_ml=self.cup_ml)
+        out.update(poured_ml=float(np.sum(out["flow"]) * self.dt) + self.after_ml, spilled_ml=self.spilled_ml,
+                   cup_ml=self.cup_ml, after_pour_ml=self.after_ml)
         return out

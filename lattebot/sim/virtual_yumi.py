@@ -47,7 +47,7 @@ from lattebot.egm.messages import MalformedMessage, RobotState, decode_reference
 from lattebot.errors import InputError
 from lattebot.motion.limits import default_limits
 from lattebot.motion.trajectory import SIDES, arm_slice
-from lattebot.sim.run import Servo
+from lattebot.sim.run import RunConfig, Servo, unexpected_contacts
 from lattebot.sim.scene import Workcell
 from lattebot.sim.virtual_rws import RapidVariables
 
@@ -104,8 +104,14 @@ class VirtualYumiConfig:
     idle_exit: float = 1.0
     wait_exit: float | None = None
     faults: Faults = Faults()
+    #: Motion supervision (YuMi's collision detection): a robot contact other than a finger on a prop
+    #: above this normal force (N) stops the arms where they are and ends EGM and RAPID, as the
+    #: in-process cell's unexpected contact; None: no supervision.
+    collision_limit: float | None = RunConfig().contact_limit
 
     def __post_init__(self) -> None:
+        if self.collision_limit is not None and not (math.isfinite(self.collision_limit) and self.collision_limit > 0):
+            raise InputError(f"the collision limit must be a positive force in N, got {self.collision_limit}")
         if not 50.0 <= self.rate <= 1000.0:
             raise InputError("EGM rate must be 50..1000 Hz")
         if not 0 <= self.delay_cycles <= 50:
@@ -142,6 +148,8 @@ class VirtualYumiResult:
     late_cycles: int = 0
     #: Longest wall-clock time between two cycles (s): 4 ms unless this process was held up.
     longest_cycle_s: float = 0.0
+    #: The motion supervision's stop: robot time (s), the robot body, what it touched, the force (N).
+    supervision: dict | None = None
 
     def max_step_ratio(self) -> float:
         """Largest per-cycle measured joint step over (velocity limit x cycle time): above ~1 a jump."""
@@ -177,6 +185,7 @@ class VirtualYumiResult:
             "cycles_started_late": self.late_cycles, "longest_cycle_ms": 1e3 * self.longest_cycle_s,
             "references_outside_limits": self.references_outside_limits,
             "max_step_over_velocity_limit": self.max_step_ratio(),
+            "motion_supervision": self.supervision,
         }
 
 
@@ -258,6 +267,7 @@ class VirtualYumi:
         motors_on, following, egm_on = True, True, True
         garbage_done = False
         first_reply = last_reply = None
+        supervision = None
         wall0 = time.monotonic()
         deadline = wall0
         k = 0
@@ -382,6 +392,14 @@ class VirtualYumi:
                     y, v = servo.q_ref.copy(), np.zeros(14)
                 for device in self.devices:
                     device.cycle(t)
+                if cfg.collision_limit is not None and following and supervision is None:
+                    _, over = unexpected_contacts(cell, cfg.collision_limit)
+                    if over:  # the controller stops the arms and the program: EGM ends
+                        following, egm_on = False, False
+                        servo.reset_to_measured()
+                        body, other, force = max(over, key=lambda c: c[2])
+                        supervision = {"t": round(t, 3), "robot_body": body, "touched": other,
+                                       "force_n": round(float(force), 2)}
                 if self.snapshot is not None:
                     self.snapshot.publish(t, cell.data.qpos)
                 rows_t.append(t)
@@ -399,4 +417,4 @@ class VirtualYumi:
             self.close()
         return VirtualYumiResult(np.array(rows_t), np.array(rows_q).reshape(-1, 14), np.array(rows_y).reshape(-1, 14),
                                  np.array(rows_r).reshape(-1, 14), sent, received, counts, np.array(reply),
-                                 outside, late, longest)
+                                 outside, late, longest, supervision)

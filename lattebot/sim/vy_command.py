@@ -49,7 +49,8 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
                     args.stuck_at, args.cut_at, args.garbage_at, args.seed)
     config = VirtualYumiConfig(args.sensor, args.port_left, args.port_right, args.bind, delay_cycles=args.delay_cycles,
                                filter_hz=args.filter_hz, duration=args.duration, idle_exit=args.idle_exit,
-                               wait_exit=args.wait, faults=faults)
+                               wait_exit=args.wait, faults=faults,
+                               **({} if args.collision_limit is None else {"collision_limit": args.collision_limit or None}))
     if args.bind not in ("127.0.0.1", "localhost", "::1"):
         print(f"warning: serving on {args.bind}, not only loopback", file=sys.stderr)
     start_q = None
@@ -101,6 +102,7 @@ def cmd_virtual_yumi(args: argparse.Namespace) -> int:
             "cup_position": [round(float(v), 5) for v in cell.body_position("cup")[:2]],
             "poured_ml": executed["poured_ml"] if executed else 0.0,
             "spilled_ml": executed["spilled_ml"] if executed else 0.0,
+            "after_pour_ml": executed["after_pour_ml"] if executed else 0.0,
             "cup_ml": float(cell.liquid_ml["cup"]), "espresso_shots": sum(getattr(d, "shots", 0) for d in devices)}
     text = json.dumps(summary, indent=2)
     from lattebot.outputs import make_dir, write_bytes, write_text
@@ -187,6 +189,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--wait", type=real, help="stop if the sensor never answers within this many s")
     p.add_argument("--delay-cycles", type=integer, default=1, help="reference delay line, cycles of 4 ms (default 1)")
     p.add_argument("--filter-hz", type=real, default=20.0, help="reference low-pass cutoff, Hz (default 20)")
+    p.add_argument("--collision-limit", type=real, metavar="N",
+                   help="motion supervision: a robot contact above this force (N) stops the arms and ends EGM "
+                        "(default: the in-process cell's unexpected-contact limit, 15 N; 0: off)")
     g = p.add_argument_group("faults (robot times in s)")
     g.add_argument("--drop", type=_prob, default=0.0, help="probability each packet is lost, each way")
     g.add_argument("--reorder", type=_prob, default=0.0, help="probability a message goes out after the next one")

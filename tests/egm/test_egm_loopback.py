@@ -117,3 +117,28 @@ def test_faults_end_in_a_held_safe_stop(cell, traj, kind, faults, expect):
     for side in SIDES:
         refs = [r[6] for r in after if r[0] == side]
         assert all(np.array_equal(x, refs[0]) for x in refs)
+
+
+def test_a_collision_trips_the_virtual_yumis_motion_supervision(cell):
+    """An arm driven into the table: the virtual YuMi stops it where it is and ends EGM, as YuMi's
+    collision detection does, and says what touched what; the sensor stops safely."""
+    from lattebot.motion.joint_move import move_to_config
+    from lattebot.robot import yumi
+    from lattebot.robot.frames import BODY_ABOVE_TABLE
+    from lattebot.sim import scene
+
+    q0 = scene.ready_qpos14()
+    arm = yumi.arm("right")
+    T = arm.fk(q0[7:], frame="tcp")
+    T[2, 3] = -BODY_ABOVE_TABLE - 0.04  # straight down from the ready pose, 4 cm into the table
+    q_in = arm.ik_nearest(T, q0[7:], frame="tcp")
+    start = q0
+    dive = move_to_config(start, np.concatenate([q0[:7], q_in]), speed=0.3)
+    report, result, _ = stream(cell, dive, start_q=start)
+    assert result.supervision is not None, "the arm went through the table"
+    assert result.supervision["touched"] == "table" and result.supervision["force_n"] > 15.0
+    assert result.supervision["robot_body"].endswith("_r")
+    assert report["phase"] == "stopped" and "EGM stopped running" in report["reason"]
+    assert result.max_step_ratio() < NO_JUMP
+    # stopped where it met the table, not at the plan's end under it
+    assert np.degrees(np.abs(result.q[-1, 7:] - q_in).max()) > 1.0
