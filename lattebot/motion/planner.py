@@ -17,6 +17,7 @@ from lattebot.motion.joint_move import PlanningError, move_through, move_to_conf
 from lattebot.motion.limits import JointLimits, default_limits
 from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
+from lattebot.robot.geometry import rot, rotation_log
 
 #: Every how many 250 Hz samples the clearance is evaluated (every 20 ms).
 COLLISION_STRIDE = 5
@@ -121,7 +122,9 @@ def plan_clear_joint_move(q_start: np.ndarray, q_goal: np.ndarray, limits: Joint
         return t if not verify(t, collisions=collisions) and clear(t.q) is None else None
 
     moving = [s for s in ("left", "right") if np.abs(q1[arm_slice(s)] - q0[arm_slice(s)]).max() >= 1e-6]
-    for lift, pull in DETOUR_VIAS:
+    # The tool kept as it starts, then turned half way to its goal's orientation (a carried vessel
+    # that must not tip on the way wants the second where the first swings the wrist past both ends).
+    for (lift, pull), turn in [(v, 0.0) for v in DETOUR_VIAS] + [(v, 0.5) for v in DETOUR_VIAS]:
         via = q0.copy()
         try:
             for side in moving:
@@ -129,6 +132,11 @@ def plan_clear_joint_move(q_start: np.ndarray, q_goal: np.ndarray, limits: Joint
                 arm = yumi.arm(side)
                 T0, T1 = arm.fk(q0[sl], frame="tcp"), arm.fk(q1[sl], frame="tcp")
                 T = T0.copy()
+                if turn:
+                    w = rotation_log(T0[:3, :3].T @ T1[:3, :3])
+                    angle = float(np.linalg.norm(w))
+                    if angle > 1e-9:
+                        T[:3, :3] = T0[:3, :3] @ rot(w / angle, turn * angle)
                 T[:3, 3] = 0.5 * (T0[:3, 3] + T1[:3, 3])
                 T[2, 3] = max(T0[2, 3], T1[2, 3]) + lift
                 T[0, 3] -= pull

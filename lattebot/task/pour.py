@@ -19,7 +19,7 @@ import numpy as np
 
 from lattebot.errors import LattebotError
 from lattebot.motion import cartesian
-from lattebot.motion.joint_move import PlanningError
+from lattebot.motion.joint_move import PlanningError, move_to_config
 from lattebot.motion.stops import stop_from_motion
 from lattebot.motion.trajectory import Trajectory, arm_slice
 from lattebot.robot import yumi
@@ -33,7 +33,7 @@ from lattebot.task.flow_control import (FlowController, PourWeigher, ThreeStageL
 from lattebot.task.pour_plan import (LEAD_IN_S, LEFT_IN_PITCHER_ML, PLAN_RATE, PourPlan, PourStation, plan_pour,
                                      robot_program, spout_direction)
 from lattebot.task.skills import (GRAVITY, PLANNING_LIMITS, PREFERRED_PSI, BrewState, StepFailed, event, force_world,
-                                  milk_tilt_bound, pitcher_tilts,
+                                  milk_spill,
                                   held_sides, hold_capsule, ik_near, joint_move, tcp_pose)
 from lattebot.task.scenario import Scenario
 from lattebot.task.steps import MILK_DENSITY
@@ -65,11 +65,10 @@ POUR_MARGIN_WEIGHT = 0.1
 #: How the pitcher leaves the cup after the pour: first backed away along the pour direction and
 #: raised, tilted back by (m, m, deg), then stood upright further out and higher (m, m).
 BACK_AWAY = (0.08, 0.04, 25.0)
-#: A pour that weighs less than this share of its plan did not make the latte (the milk went
-#: elsewhere: on the table, or it stayed in a pitcher that turned in the gripper).
-POUR_SHORTFALL = 0.8
-#: Samples of the straight joint line to the pour start on which the pitcher's tilt is checked.
-APPROACH_TILT_SAMPLES = 40
+#: A pour must weigh within this share of its plan (low, high): less, and the milk went elsewhere
+#: (tipped out on the way, or it stayed in a pitcher that turned in the gripper); more, and the
+#: flow control lost the pour (over a lossy link: the cup brims and the lip dips into the milk).
+POUR_WEIGHED_RANGE = (0.8, 1.25)
 STAND_UPRIGHT = (0.12, 0.06)
 #: Finger targets (m) while both grippers squeeze through the pour.
 SQUEEZE = np.array([-0.02, -0.02])
@@ -172,6 +171,11 @@ def pour(cell: Cell, world: World, st: BrewState) -> Poured:
     joint_move(cell, world, st, start.q, "bringing the pitcher to the cup")
     executed = run_pour(cell, world, st, plan, start, cup_shift)
     st.pitcher_milk_ml = max(0.0, st.milk_ml - executed.weighed_ml)
+    low, high = POUR_WEIGHED_RANGE
+    if not low * executed.planned_ml <= executed.weighed_ml <= high * executed.planned_ml:
+        where = "the milk went elsewhere" if executed.weighed_ml < low * executed.planned_ml else "the flow ran away"
+        raise StepFailed(f"the pour weighed {executed.weighed_ml:.0f} ml of the {executed.planned_ml:.0f} ml planned "
+                         f"({low:.0%}-{high:.0%} make the latte): {where}")
     # Back away from the cup along the pour direction, then stand the pitcher upright. The
     # capsules are too coarse this close to the cup: the world's meshes check these moves.
     st.cm.hold("right", None)
@@ -190,39 +194,40 @@ def pour(cell: Cell, world: World, st: BrewState) -> Poured:
     joint_move(cell, world, st, q, "standing the pitcher upright")
     hold_capsule(world, st, "right")
     hold_capsule(world, st, "left")
-    if executed.weighed_ml < POUR_SHORTFALL * executed.planned_ml:
-        raise StepFailed(f"the pour weighed {executed.weighed_ml:.0f} ml of the {executed.planned_ml:.0f} ml planned "
-                         f"(at least {POUR_SHORTFALL:.0%} must reach the cup): the milk went elsewhere")
     return Poured(executed, sigma)
 
 
-def _arm_options(side: str, grip: np.ndarray, pose, plan: PourPlan) -> list:  # type: ignore[no-untyped-def]
+def _arm_options(side: str, grip: np.ndarray, pose, plan: PourPlan, keep: int = POUR_OPTIONS_PER_ARM,  # type: ignore[no-untyped-def]
+                 starts: list[tuple[float, np.ndarray]] | None = None) -> list:
     """The IK branches and arm angles from which ``side`` follows the whole pour on time (every
-    POUR_SEARCH_STRIDE-th sample), best first: elbows out to the sides, then joint-limit margin."""
+    POUR_SEARCH_STRIDE-th sample), best first: elbows out to the sides, then joint-limit margin.
+    ``starts``: the (arm angle, configuration) pairs to try at the pour's start (default: every IK
+    solution at every POUR_PSI_STEP_DEG of arm angle)."""
     times = plan.t[::POUR_SEARCH_STRIDE]
     tcp = np.array([table_to_body(pose(k) @ grip) for k in range(0, len(plan.t), POUR_SEARCH_STRIDE)])
     arm = yumi.arm(side)
+    if starts is None:
+        psis = [float(PREFERRED_PSI[side] + d) for d in np.deg2rad(np.arange(0, 360, POUR_PSI_STEP_DEG))]
+        starts = [(psi, q0) for psi in psis for q0 in arm.ik(tcp[0], psi, frame="tcp")]
     found = []
-    for d in np.deg2rad(np.arange(0, 360, POUR_PSI_STEP_DEG)):
-        psi = float(PREFERRED_PSI[side] + d)
-        for q0 in arm.ik(tcp[0], psi, frame="tcp"):
-            if not arm.within_limits(q0):
-                continue
-            try:
-                traj, scale = cartesian.follow_path(side, q0, times, tcp, psi=np.full(len(times), psi), collisions=False)
-            except (PlanningError, LattebotError):
-                continue
-            if scale < 0.999:
-                continue
-            qa = traj.q[:, arm_slice(side)]
-            margin = float(np.minimum(qa - arm.lower, arm.upper - qa).min())
-            # Elbows out to the sides keep the two arms apart in front of the robot.
-            elbow = arm.fk(qa[::25], frame=f"yumi_link_4_{side[0]}")[:, 1, 3]
-            out = float(elbow.min() if side == "left" else -elbow.max())
-            found.append((out + POUR_MARGIN_WEIGHT * margin, q0, psi, qa))
+    for psi, q0 in starts:
+        if not arm.within_limits(q0):
+            continue
+        try:
+            traj, scale = cartesian.follow_path(side, q0, times, tcp, psi=np.full(len(times), psi), collisions=False)
+        except (PlanningError, LattebotError):
+            continue
+        if scale < 0.999:
+            continue
+        qa = traj.q[:, arm_slice(side)]
+        margin = float(np.minimum(qa - arm.lower, arm.upper - qa).min())
+        # Elbows out to the sides keep the two arms apart in front of the robot.
+        elbow = arm.fk(qa[::25], frame=f"yumi_link_4_{side[0]}")[:, 1, 3]
+        out = float(elbow.min() if side == "left" else -elbow.max())
+        found.append((out + POUR_MARGIN_WEIGHT * margin, q0, psi, qa))
     if not found:
         raise StepFailed(f"the {side} arm cannot follow the pour on time from the pour station")
-    return sorted(found, key=lambda f: -f[0])[:POUR_OPTIONS_PER_ARM]
+    return sorted(found, key=lambda f: -f[0])[:keep]
 
 
 def pour_start(cell: Cell, world: World, st: BrewState, plan: PourPlan) -> PourStart:
@@ -244,39 +249,45 @@ def pour_start(cell: Cell, world: World, st: BrewState, plan: PourPlan) -> PourS
         return {"cup": np.array([plan.cup_pose(k) for k in sel]), "pitcher": np.array([plan.pitcher_pose(k) for k in sel])}
 
     coarse, fine = vessels_along(POUR_COARSE_PROPS_STRIDE), vessels_along(POUR_FINE_PROPS_STRIDE)
-    q_right = cell.measured_q()[7:]
-    s = np.linspace(0.0, 1.0, APPROACH_TILT_SAMPLES)[:, None]
-    for _, ql, psil, qal in options["left"]:
-        for _, qr, psir, qar in options["right"]:
-            # The joint move to the pour start must not tip the milk out on its way (a wrist turning
-            # through a steep tilt between two near-upright ends).
-            tilt = pitcher_tilts(world, q_right + s * (qr - q_right))
-            if tilt.max() > milk_tilt_bound(st, (float(tilt[0]), float(tilt[-1]))):
-                why.append(f"the pitcher would tilt {tilt.max():.0f} deg on its way to the pour start")
-                continue
-            both = np.hstack([qal, qar])[::POUR_SEARCH_STRIDE]
-            hits = st.pour_cm.check(both)
-            if hits:
-                why.append(hits[0][1])
-                continue
-            clash = world.path_clear(both, fingers, held_now, 1, props=coarse)
-            if clash is not None:
-                why.append(str(clash))
-                continue
-            full = _pour_trajectories(world, plan, ql, psil, qr, psir)
-            if full is None:
-                why.append("cannot follow the pour on time at the full rate")
-                continue
-            # The full-rate joint paths again, every 50 ms: a wrist folding onto its own gripper
-            # between the coarse samples above would stop the pour.
-            step = POUR_FINE_PROPS_STRIDE
-            clash = world.path_clear(np.hstack([full[0].q[::step, :7], full[1].q[::step, 7:]]), fingers, held_now, 1,
-                                     props=fine)
-            if clash is not None:
-                why.append(str(clash))
-                continue
-            st.cm.hold("right", held["right"])
-            return PourStart(np.concatenate([ql, qr]), psir, full)
+    q_now = cell.measured_q()
+
+    def tips_on_the_way(ql: np.ndarray, qr: np.ndarray) -> str | None:
+        # The joint move to the pour start (the pitcher's, after the cup's) must keep the milk in: a
+        # wrist turning through a steep tilt between two near-upright ends would pour it out.
+        q_from = np.concatenate([ql, q_now[7:]])
+        move = move_to_config(q_from, np.concatenate([ql, qr]), PLANNING_LIMITS, st.scenario.speed)
+        return milk_spill(world, st, move.q)
+
+    # First the pairs whose direct move there keeps the milk in; the others need the joint planner
+    # to detour on the way (it refuses a path that tips the milk out), so they come last.
+    pairs = [(left, right) for left in options["left"] for right in options["right"]]
+    tips = [tips_on_the_way(left[1], right[1]) for left, right in pairs]
+    why.extend(f"bringing the pitcher to the cup: {t}" for t in tips if t is not None)
+    ordered = [p for p, t in zip(pairs, tips) if t is None] + [p for p, t in zip(pairs, tips) if t is not None]
+    for (_, ql, psil, qal), (_, qr, psir, qar) in ordered:
+        both = np.hstack([qal, qar])[::POUR_SEARCH_STRIDE]
+        hits = st.pour_cm.check(both)
+        if hits:
+            why.append(hits[0][1])
+            continue
+        clash = world.path_clear(both, fingers, held_now, 1, props=coarse)
+        if clash is not None:
+            why.append(str(clash))
+            continue
+        full = _pour_trajectories(world, plan, ql, psil, qr, psir)
+        if full is None:
+            why.append("cannot follow the pour on time at the full rate")
+            continue
+        # The full-rate joint paths again, every 50 ms: a wrist folding onto its own gripper
+        # between the coarse samples above would stop the pour.
+        step = POUR_FINE_PROPS_STRIDE
+        clash = world.path_clear(np.hstack([full[0].q[::step, :7], full[1].q[::step, 7:]]), fingers, held_now, 1,
+                                 props=fine)
+        if clash is not None:
+            why.append(str(clash))
+            continue
+        st.cm.hold("right", held["right"])
+        return PourStart(np.concatenate([ql, qr]), psir, full)
     st.cm.hold("left", held["left"])
     st.cm.hold("right", held["right"])
     raise StepFailed("no pair of arm configurations keeps the arms clear of each other through the pour "

@@ -15,14 +15,14 @@ from typing import Callable
 
 import numpy as np
 
-from lattebot.errors import InputError, LattebotError
+from lattebot.errors import LattebotError
 from lattebot.latte.pitcher import Pitcher
 from lattebot.motion import cartesian, planner
 from lattebot.motion.collision import CollisionModel
 from lattebot.motion.ik_select import ik_near as _ik_near
 from lattebot.motion.joint_move import PlanningError
 from lattebot.motion.limits import CartesianLimits, default_limits
-from lattebot.motion.trajectory import Trajectory, arm_slice
+from lattebot.motion.trajectory import DEFAULT_RATE, Trajectory, arm_slice
 from lattebot.robot import yumi
 from lattebot.robot.description import SMART_GRIPPER_MASS
 from lattebot.robot.frames import BODY_ABOVE_TABLE as BODY_Z
@@ -30,7 +30,6 @@ from lattebot.robot.frames import GRAVITY  # noqa: F401  (re-exported for the st
 from lattebot.robot.frames import body_to_table, table_to_body
 from lattebot.robot.geometry import transform
 from lattebot.task.cell import GRIP_COMMAND, Cell, Monitor, Wrench
-from lattebot.task.pour_plan import stop_tilt
 from lattebot.task.escape import EscapeModel, completed_part, escape_clear
 from lattebot.task.recipe import APPROACH_HEIGHT, BrewReport, Event
 from lattebot.task.scenario import Scenario
@@ -57,9 +56,9 @@ VESSEL_OF = {"left": "cup", "right": "pitcher"}
 HELD_CAPSULE_MARGIN = 0.005
 #: A gripper closed with a measured opening above this (m) holds something.
 HOLDS_SOMETHING = 0.001
-#: A move may tilt the held pitcher this far (deg) beyond the steeper of its two ends; past that,
-#: and past the pour model's stop tilt for the milk it holds, the milk would leave the pitcher.
-MOVE_TILT_SLACK_DEG = 1.0
+#: A move may pour this much milk (ml) out of the held pitcher on its way, by the pour model: a
+#: wrist that swings the pitcher a few degrees past its onset of flow for a moment spills drops.
+MOVE_SPILL_ML = 1.0
 _POUR_MODEL = Pitcher()
 
 
@@ -245,9 +244,14 @@ def joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what
             return None
 
     cm, clear = _checks(cell, world, st)
+
+    def clear_and_milk_in(q: np.ndarray) -> Clash | str | None:
+        # a path that would tip the pitcher's milk out is a clash too: the planner detours around it
+        return clear(q) or milk_spill(world, st, q)
+
     try:
         plan = planner.plan_clear_joint_move(cell.measured_q(), q_goal, PLANNING_LIMITS, st.scenario.speed, cm,
-                                             cell.gripper_command(), clear, wide)
+                                             cell.gripper_command(), clear_and_milk_in, wide)
     except PlanningError as exc:
         raise StepFailed(f"cannot plan {what}: {exc}") from None
     check_milk_stays_in(world, st, plan.trajectory.q, what)
@@ -284,28 +288,39 @@ def pitcher_tilts(world: World, q_right: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(T[:, 2, 2], -1.0, 1.0)))
 
 
-def milk_tilt_bound(st: BrewState, ends_deg: tuple[float, float]) -> float:
-    """The steepest tilt (deg) a move with these end tilts may give the held pitcher: the pour
-    model's stop tilt for the milk it holds (its onset of flow less a margin), or the steeper end
-    plus :data:`MOVE_TILT_SLACK_DEG` (a move that starts where the pour ended); 180 when empty."""
-    try:
-        onset = stop_tilt(_POUR_MODEL, float(st.pitcher_milk_ml or 0.0))
-    except InputError:  # too little milk to flow at any tilt
-        return 180.0
-    return max(onset, max(ends_deg) + MOVE_TILT_SLACK_DEG)
+def milk_poured_on_the_way(st: BrewState, tilts_deg: np.ndarray, dt: float) -> float:
+    """The milk (ml) the held pitcher would pour at these tilts (deg), one every ``dt`` s, by the pour
+    model (the flow at each tilt for the milk still in it)."""
+    milk = float(st.pitcher_milk_ml or 0.0)
+    out = 0.0
+    for tilt in tilts_deg:
+        if milk <= 0.0:
+            break
+        vol = min(_POUR_MODEL.flow(float(tilt), milk) * dt, milk)
+        out, milk = out + vol, milk - vol
+    return out
+
+
+def milk_spill(world: World, st: BrewState, q: np.ndarray, rate: float = DEFAULT_RATE) -> str | None:
+    """Why a joint path (N, 14) at ``rate`` Hz would pour the held pitcher's milk out on the way (joint
+    interpolation can turn a wrist through a steep tilt between two upright ends), or None if it
+    keeps it in (less than :data:`MOVE_SPILL_ML`)."""
+    if st.pitcher_milk_ml is None or st.escaping:
+        return None
+    stride = 5
+    tilt = pitcher_tilts(world, q[::stride, 7:])
+    ml = milk_poured_on_the_way(st, tilt, stride / rate)
+    if ml <= MOVE_SPILL_ML:
+        return None
+    return (f"the pitcher would tilt {tilt.max():.0f} deg on the way and pour {ml:.0f} ml of its "
+            f"{st.pitcher_milk_ml:.0f} ml of milk out")
 
 
 def check_milk_stays_in(world: World, st: BrewState, q: np.ndarray, what: str) -> None:
-    """Refuse a joint path (N, 14) that would tip the held pitcher's milk out on the way (joint
-    interpolation can turn a wrist through a steep tilt between two upright ends); nothing moves."""
-    if st.pitcher_milk_ml is None or st.escaping:
-        return
-    tilt = pitcher_tilts(world, q[::5, 7:])
-    bound = milk_tilt_bound(st, (float(tilt[0]), float(pitcher_tilts(world, q[-1, 7:])[0])))
-    k = int(np.argmax(tilt))
-    if tilt[k] > bound:
-        raise StepFailed(f"cannot plan {what}: the pitcher would tilt {tilt[k]:.0f} deg on the way, past the "
-                         f"{bound:.0f} deg that keeps its {st.pitcher_milk_ml:.0f} ml of milk in")
+    """Refuse a joint path (N, 14) that would tip the held pitcher's milk out: StepFailed, nothing moves."""
+    why = milk_spill(world, st, q)
+    if why is not None:
+        raise StepFailed(f"cannot plan {what}: {why}")
 
 
 def move_above(cell: Cell, world: World, st: BrewState, side: str, T_grasp_table: np.ndarray, what: str,

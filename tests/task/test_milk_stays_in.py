@@ -1,6 +1,7 @@
-"""Every move of the held pitcher keeps its milk in: a joint path whose wrist swings the pitcher
-past the pour model's onset of flow is refused before anything moves, however upright its ends.
-(The brew over EGM once poured 120 ml on the table on its way to the cup this way.)"""
+"""Every move of the held pitcher keeps its milk in: a joint path along which the pour model would
+pour more than a millilitre out (a wrist swinging the pitcher past its onset of flow) is refused
+before anything moves, however upright its ends. (The brew poured up to 120 ml on the table on
+its way to the cup this way, unseen in-process and seen over EGM.)"""
 
 import math
 
@@ -16,7 +17,8 @@ from lattebot.robot.geometry import transform
 from lattebot.task.pour_plan import rot_z
 from lattebot.task.recipe import BrewReport
 from lattebot.task.scenario import load_scenario
-from lattebot.task.skills import (BrewState, StepFailed, check_milk_stays_in, milk_tilt_bound, pitcher_tilts)
+from lattebot.task.skills import (MOVE_SPILL_ML, BrewState, StepFailed, check_milk_stays_in, milk_poured_on_the_way,
+                                  pitcher_tilts)
 
 SCENARIO = load_scenario()
 WORLD = KinematicWorld(SCENARIO)
@@ -59,7 +61,7 @@ def test_the_pitcher_stands_upright_at_the_path_ends():
 def test_a_wrist_swing_that_tips_a_full_pitcher_is_refused():
     q = _path(1.6)
     assert pitcher_tilts(WORLD, q[:, 7:]).max() > 45.0  # the swing tips it; both ends are upright
-    with pytest.raises(StepFailed, match=r"pitcher would tilt \d+ deg on the way, past the 29 deg"):
+    with pytest.raises(StepFailed, match=r"pitcher would tilt \d+ deg on the way and pour \d+ ml of its 262 ml"):
         check_milk_stays_in(WORLD, _state(262.0), q, "bringing the pitcher to the cup")
 
 
@@ -74,25 +76,29 @@ def test_without_a_pitcher_or_milk_any_swing_goes():
     check_milk_stays_in(WORLD, _state(0.5), _path(1.6), "an empty pitcher")  # nothing above its lip
 
 
-def test_after_the_pour_a_move_may_start_as_tilted_as_the_pour_ended():
-    """Backing away from the cup starts at the pour's last tilt, steeper than the stop tilt of the
-    milk left: the move may go no steeper than that end (plus a degree)."""
-    q = _path(0.0, joint=4, end_turn=1.2)  # from upright to steeply tilted, monotonically
+def test_the_same_swing_spills_a_fuller_pitcher_sooner():
+    """A swing that a pitcher with 104 ml (after the pour) takes without spilling pours from a full one."""
+    q = _path(1.4)
     tilt = pitcher_tilts(WORLD, q[:, 7:])
-    assert tilt[-1] > 40.0
-    check_milk_stays_in(WORLD, _state(104.0), q[::-1].copy(), "backing away")
-    over = q[::-1].copy()
-    over[:, 11] += 1.0 * np.sin(np.linspace(0.0, math.pi, len(over)))  # a bump beyond the start's tilt
-    assert pitcher_tilts(WORLD, over[:, 7:]).max() > max(tilt[-1] + 1.0, milk_tilt_bound(_state(104.0), (0.0, 0.0)))
+    assert 45.0 < tilt.max() < 60.0  # past the full pitcher's onset (33 deg), short of 104 ml's (63 deg)
+    check_milk_stays_in(WORLD, _state(104.0), q, "backing away")
     with pytest.raises(StepFailed):
-        check_milk_stays_in(WORLD, _state(104.0), over, "backing away, swinging")
+        check_milk_stays_in(WORLD, _state(262.0), q, "bringing the pitcher to the cup")
 
 
 @settings(max_examples=40, deadline=None)
-@given(st_.floats(5.0, 330.0), st_.floats(5.0, 330.0))
-def test_the_more_milk_the_less_tilt_is_allowed(a_ml, b_ml):
+@given(st_.floats(5.0, 330.0), st_.floats(5.0, 330.0), st_.floats(0.0, 88.0))
+def test_the_more_milk_the_more_a_tilt_pours(a_ml, b_ml, tilt_deg):
     lo, hi = sorted((a_ml, b_ml))
-    assert milk_tilt_bound(_state(hi), (0.0, 0.0)) <= milk_tilt_bound(_state(lo), (0.0, 0.0)) + 1e-9
+    tilts = np.full(10, tilt_deg)
+    poured_lo, poured_hi = (milk_poured_on_the_way(_state(ml), tilts, 0.02) for ml in (lo, hi))
+    assert poured_lo <= poured_hi + 1e-9 and poured_hi <= hi
+
+
+def test_a_brief_swing_past_the_onset_spills_only_drops():
+    """30 ms a few degrees past the onset pours under the tolerance: the move may go."""
+    tilts = np.r_[np.full(20, 25.0), np.full(3, 36.0), np.full(20, 25.0)]
+    assert 0.0 < milk_poured_on_the_way(_state(260.0), tilts, 0.01) < MOVE_SPILL_ML
 
 
 def test_a_pour_that_weighs_far_short_of_its_plan_fails_the_brew():
