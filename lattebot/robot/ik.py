@@ -29,7 +29,7 @@ from lattebot.errors import (ConvergenceError, InputError, JointLimitError, Latt
 from lattebot.robot import _local, _pack, _search
 from lattebot.robot.geometry import check_rigid
 from lattebot.robot.kinematics import Arm
-from lattebot.robot.self_motion import SelfMotion, self_motion
+from lattebot.robot.self_motion import SelfMotion, probe_starts, self_motion
 
 #: Grid over (q2, q6) for the complete IK. Chosen by the completeness benchmark (docs/ik-design.md).
 GRID_Q2 = 40
@@ -83,6 +83,7 @@ class IKArm(Arm):
         self._pack = _pack.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
                                       self.shoulder, self._wrist_zero, self.reference, self.lower, self.upper)
         self._grid_pack = _pack.pack_grid(self._pack, q2, q6)
+        self._probe_starts = probe_starts(self)  # the self-motion's local-solve seeds
         self._r = np.empty((2, 3, len(q2), len(q6)))  # grid residuals, scratch
         self._pose = np.empty(_pack.POSE_SIZE)  # one prepared target, scratch
         self._max_reach: float | None = None
@@ -190,12 +191,30 @@ class IKArm(Arm):
         return [IKSolutions(q[e - c:e], err[e - c:e], sigma[e - c:e], sigma[e - c:e] < SINGULAR_SIGMA)
                 for c, e in zip(counts, ends)]
 
-    def ik_self_motion(self, T: np.ndarray, n: int = 64, frame: str = "flange", full_every: int = 8) -> SelfMotion:
+    def ik_self_motion(self, T: np.ndarray, n: int = 64, frame: str = "flange", full_every: int | None = None,
+                       through_limits: bool = True) -> SelfMotion:
         """The self-motion of pose T (4x4, yumi_body): solutions at n arm angles over the whole circle,
         each tagged with its arm angle and branch, continuous along each branch. See
         :func:`lattebot.robot.self_motion.self_motion` (``full_every``: a complete solve at every
         full_every-th arm angle, continuation in between)."""
-        return self_motion(self, T, n, frame, full_every)
+        return self_motion(self, T, n, frame, full_every, through_limits)
+
+    def _self_motion_seeds(self, Tf: np.ndarray, psis: np.ndarray, full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Check flange pose Tf (reach, arm angle defined) and solve it completely at the arm angles
+        psis[full], for the self-motion walk: (q (K, 7), arm-angle index (K,))."""
+        reach, defined = _pack.prepare_pose(self._pack, Tf, float(psis[0]), self._pose)
+        if reach > self.max_reach + 1e-9:
+            out = reach - self.max_reach
+            raise UnreachableError(f"pose is out of reach of the {self.side} arm by {out * 1000:.1f} mm", distance=out)
+        if not defined:
+            raise InputError("the shoulder-wrist line is parallel to the arm-angle reference: arm angle undefined")
+        if len(full) == 0:
+            return np.empty((0, 7)), np.empty(0, dtype=np.int64)
+        poses = np.empty((len(full), _pack.POSE_SIZE))
+        _pack.prepare_poses(self._pack, np.ascontiguousarray(Tf[None].repeat(len(full), 0)), psis[full], poses)
+        q, _, _, counts = _search.solve_batch(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD, SUBGRID,
+                                              NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
+        return np.ascontiguousarray(q), np.repeat(full, counts).astype(np.int64)
 
     # ------------------------------------------------------------------ local IK
     def ik_track(self, poses: np.ndarray, q_start: np.ndarray, psi: np.ndarray, frame: str = "flange",

@@ -5,17 +5,23 @@ Over psi in [-pi, pi) the in-limit solutions form branches: curves q(psi) that e
 arm angle, a joint limit or a singularity. :func:`self_motion` samples them at n evenly spaced arm
 angles:
 
-1. the complete IK (``ik(T, psi)``, every solution) at every ``full_every``-th arm angle, in one
-   batched compiled call;
-2. from every solution found there, continuation to the neighbouring arm angles in both directions
-   (Newton on the augmented system from the previous sample) until the next complete solve or the end
-   of the branch;
-3. samples reached twice are merged, and continuation links define the branches.
+1. seeds: pose-only local solves (damped least squares) from PROBES start configurations spread over
+   the joint limits, each polished at its nearest sampled arm angle; with ``full_every``, also the
+   complete IK (``ik(T, psi)``, every solution) at every ``full_every``-th arm angle;
+2. from every seed, the self-motion curve is walked in one compiled call
+   (``_trace.trace``): a Newton step at the next arm angle from the tangent predictor per sample, and
+   arc-length continuation through the folds of the arm angle (where a branch turns back, its partner
+   branch is picked up) and, with ``through_limits``, outside the joint limits (a curve that leaves the
+   limits is picked up where it comes back);
+3. the in-limit samples, with the whole-turn variants of the long-range joints, and their branches
+   (``_trace.assemble``).
 
-It is complete at the arm angles of the complete solves; in between it follows every branch that
-passes through one of them. A branch that is born and dies strictly between two complete solves
-(a short arc between a fold and a limit) is missed: pass ``full_every=1`` for a complete solve at
-every arm angle.
+It finds every in-limit sample of each self-motion curve that it reaches from a seed (with
+``through_limits``, also the parts of the curve beyond a stretch outside the limits), and is complete
+at the arm angles of the complete solves. A curve that no probe lands on and that no complete solve
+meets is missed: by default (probes only) about 90 % of the samples that a complete solve at every arm
+angle finds, in about 1 ms; ``full_every=8`` found all of them in our runs, in about 7 ms
+(docs/benchmarks.md, ``bench_ik_self_motion.py``).
 """
 
 from __future__ import annotations
@@ -26,13 +32,19 @@ from typing import Any
 import numpy as np
 
 from lattebot.errors import InputError
-from lattebot.robot import _local
+from lattebot.robot import _trace
 
 #: Largest joint change (rad) between neighbouring samples of one branch; a larger step is a jump to
 #: another branch, and the branch ends there.
 MAX_STEP = 0.5
 #: Two samples at one arm angle closer than this in every joint (rad) are the same solution.
 SAME = 1e-6
+#: Pose-only local solves from this many spread start configurations seed the walk, each with at most
+#: PROBE_ITERS damped least-squares iterations (bench_ik_self_motion.py: 16 / 24 / 32 probes found
+#: 87 / 90 / 93 % of the samples of a complete solve at every arm angle, right arm, 20 poses).
+PROBES = 24
+PROBE_ITERS = 15
+PROBE_SEED = 0
 
 
 @dataclass(frozen=True)
@@ -62,54 +74,34 @@ class SelfMotion:
         return len(self.q)
 
 
-def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", full_every: int = 8) -> SelfMotion:
-    """Sample the self-motion of pose T (4x4, yumi_body, of ``frame``) at n arm angles; see the module."""
+def probe_starts(arm: Any) -> np.ndarray:
+    """PROBES deterministic start configurations spread over the joint limits (uniform from a fixed seed,
+    pulled 10 % toward the middle) for the pose-only local solves that seed the walk."""
+    u = np.random.default_rng(PROBE_SEED).uniform(size=(PROBES, 7))
+    mid = (arm.lower + arm.upper) / 2
+    return np.ascontiguousarray(mid + 0.9 * (u * (arm.upper - arm.lower) + arm.lower - mid))
+
+
+def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", full_every: int | None = None,
+                through_limits: bool = True) -> SelfMotion:
+    """Sample the self-motion of pose T (4x4, yumi_body, of ``frame``) at n arm angles; see the module.
+    ``full_every``: a complete solve at every full_every-th arm angle as well (default: none, only the
+    probes)."""
     if not isinstance(n, (int, np.integer)) or n < 2:
         raise InputError(f"n (arm angles over the circle) must be an integer >= 2, got {n!r}")
-    if not isinstance(full_every, (int, np.integer)) or not 1 <= full_every <= n:
+    if full_every is not None and (not isinstance(full_every, (int, np.integer)) or not 1 <= full_every <= n):
         raise InputError(f"full_every must be an integer in 1 .. n, got {full_every!r}")
-    Tf = arm._flange_target(T, frame)
+    Tf = np.ascontiguousarray(arm._flange_target(T, frame), dtype=np.float64)
     psis = -np.pi + 2 * np.pi * np.arange(n) / n
-    full = np.arange(0, n, full_every)
-    solved = arm.ik_solutions_batch(np.repeat(Tf[None], len(full), axis=0), psis[full])
-    nodes: list[np.ndarray] = []
-    node_k: list[int] = []
-    at_k: dict[int, list[int]] = {}
-    parent: list[int] = []
-
-    def add(k: int, q: np.ndarray) -> int:
-        for i in at_k.get(k, ()):
-            if np.abs(nodes[i] - q).max() < SAME:
-                return i
-        nodes.append(q.copy())
-        node_k.append(k)
-        parent.append(len(parent))
-        at_k.setdefault(k, []).append(len(nodes) - 1)
-        return len(nodes) - 1
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    starts = [(int(f), add(int(f), q)) for f, s in zip(full, solved) for q in s.q]
-    gaps = np.diff(np.append(full, full[0] + n))  # arm-angle steps to the next complete solve
-    gap_after = dict(zip(full.tolist(), gaps.tolist()))
-    gap_before = dict(zip(full.tolist(), np.roll(gaps, 1).tolist()))
-    Tc = np.ascontiguousarray(Tf)
-    for f, a in starts:
-        for step, count in ((1, gap_after[f]), (-1, gap_before[f])):
-            out = np.empty((count, 7))
-            m = _local.track_arm_angle(arm._pack, Tc, psis, nodes[a], f, step, count, MAX_STEP, 5e-11, out)
-            prev = a
-            for s in range(m):
-                b = add((f + (s + 1) * step) % n, out[s])
-                parent[find(b)] = find(prev)
-                prev = b
-    roots = np.array([find(i) for i in range(len(nodes))], dtype=np.int64)
-    _, branch = np.unique(roots, return_inverse=True)
-    q = np.array(nodes).reshape(-1, 7)
-    k = np.array(node_k, dtype=np.int64)
+    full = np.arange(0, n, full_every) if full_every is not None else np.arange(0)
+    full_q, full_k = arm._self_motion_seeds(Tf, psis, full)
+    probe_q, probe_k = _trace.probe(arm._pack, Tf, psis, arm._probe_starts, PROBE_ITERS)
+    seeds, seed_k = np.concatenate([full_q, probe_q]), np.concatenate([full_k, probe_k])
+    stats = np.zeros(4, dtype=np.int64)
+    rq, rk, rseg, rseq = _trace.trace(arm._pack, Tf, psis, np.ascontiguousarray(seeds), seed_k.astype(np.int64),
+                                      bool(through_limits), MAX_STEP, 4 * int(n), stats)
+    q, k, branch = _trace.assemble(arm._pack, rq, rk, rseg, rseq)
+    if len(branch):  # branches numbered 0 .. in order of first appearance
+        _, branch = np.unique(branch, return_inverse=True)
     order = np.lexsort((k, branch))
     return SelfMotion(psis, q[order], k[order], branch[order].astype(np.int64))
