@@ -2,11 +2,11 @@
 
     .venv/bin/python benchmarks/bench_ik_self_motion.py [--poses 30] [--n 64] [--arms right left]
 
-For each pose (random in-limit configurations, model abb) the self-motion is sampled with a complete
-solve at every full_every-th of n arm angles (continuation in between) for full_every = n, 16, 8, 4, 1;
-full_every = 1 (a complete solve at every arm angle) is the reference: the table gives the fraction
-of its samples that each setting finds, the branches, and the median time. Writes
-benchmarks/results/ik_self_motion.json.
+For each pose (random in-limit configurations, model abb) the self-motion is sampled by the default
+(the walk seeded by pose-only probes, no complete solve: "probes") and with a complete solve at every
+full_every-th of n arm angles as well, for full_every = n, 16, 8, 1; full_every = 1 (a complete solve at
+every arm angle) is the reference: the table gives the fraction of its samples that each setting
+finds, the branches, and the median time. Writes benchmarks/results/ik_self_motion.json.
 """
 
 from __future__ import annotations
@@ -29,13 +29,14 @@ def main() -> None:
     args = ap.parse_args()
     from lattebot.robot import yumi
 
-    settings = [args.n, 16, 8, 4, 1]
+    settings = [None, args.n, 16, 8, 1]
     rows, out = [], {}
     for side in args.arms:
         arm = yumi.arm(side)
         T = arm.fk(sample_q(arm, args.poses, np.random.default_rng([3, 0 if side == "right" else 1])))
         arm.ik_self_motion(T[0], args.n)
         res = {s: {"times": [], "found": [], "branches": []} for s in settings}
+        print(f"{side}: load {open('/proc/loadavg').read().split()[:3]}", file=sys.stderr)
         for Ti in tqdm(T, desc=side, file=sys.stderr):
             ref = None
             for s in reversed(settings):  # full_every = 1 first: the reference
@@ -53,9 +54,9 @@ def main() -> None:
         out[side] = {}
         for s in settings:
             t = stats_us(res[s]["times"])
-            out[side][s] = {"time": t, "found_fraction_of_full": float(np.mean(res[s]["found"])),
+            out[side][str(s)] = {"time": t, "found_fraction_of_full": float(np.mean(res[s]["found"])),
                             "branches_mean": float(np.mean(res[s]["branches"]))}
-            rows.append((side, str(s), f"{t['median_us'] / 1e3:.2f}", f"{np.mean(res[s]['found']) * 100:.1f} %",
+            rows.append((side, "probes" if s is None else str(s), f"{t['median_us'] / 1e3:.2f}", f"{np.mean(res[s]['found']) * 100:.1f} %",
                          f"{np.mean(res[s]['branches']):.1f}"))
     print(f"\n== ik_self_motion(T, {args.n}): {args.poses} random poses per arm ==")
     print(table(rows, ("arm", "full_every", "median ms", "samples found (of full_every=1)", "branches")))

@@ -340,9 +340,15 @@ def trace(arm, Tf, psis, seeds, seed_k, through_limits, max_step, budget, stats)
                         stats[3] += 1
                         break
                     stats[2] += 1
-                    if r != step:  # a fold: the partner at the same arm angle, a new stretch the other way
+                    jump = 0.0
+                    for i in range(7):
+                        jump = max(jump, abs(qn[i] - q[i]))
+                    if r != step or jump > max_step:
+                        # a fold (the partner at the same arm angle, a new stretch the other way), or a
+                        # whirl past a near-singularity faster than max_step per sample: a new branch
                         cur = nseg
                         nseg += 1
+                    if r != step:
                         step = r
                     else:
                         k = (k + step) % n

@@ -17,7 +17,7 @@ def test_self_motion_samples_are_solutions_at_their_arm_angle(side: str, seed: i
     arm = yumi.arm(side)
     q = random_q(arm, np.random.default_rng([21, seed]), 1)[0]
     T = arm.fk(q)
-    sm = arm.ik_self_motion(T, 32)
+    sm = arm.ik_self_motion(T, 32, full_every=8)
     assert len(sm) > 0 and sm.q.shape == (len(sm), 7)
     assert np.abs(arm.fk(sm.q) - T).max() < 1e-10
     assert np.abs(wrap_to_pi(arm.sew_angle(sm.q) - sm.psi[sm.psi_index])).max() < 1e-10
@@ -63,3 +63,72 @@ def test_bad_self_motion_arguments_are_clear_errors() -> None:
         arm.ik_self_motion(T, 1)
     with pytest.raises(InputError, match="full_every"):
         arm.ik_self_motion(T, 16, full_every=0)
+
+
+def _contiguous_runs(k: np.ndarray, n: int) -> int:
+    """How many runs of consecutive arm-angle indices (modulo n) the distinct indices k form."""
+    ks = np.unique(k)
+    if len(ks) == n:
+        return 1
+    gaps = np.diff(np.append(ks, ks[0] + n))
+    return int(np.sum(gaps > 1))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_each_branch_is_one_arc_of_neighbouring_samples(side: str, seed: int) -> None:
+    arm = yumi.arm(side)
+    q = random_q(arm, np.random.default_rng([25, seed]), 1)[0]
+    n = 48
+    sm = arm.ik_self_motion(arm.fk(q), n)
+    assert sm.n_branches > 0
+    # sorted by branch, then by arm angle
+    assert np.all(np.diff(sm.branch) >= 0)
+    for b in range(sm.n_branches):
+        sel = sm.branch == b
+        k, qb = sm.psi_index[sel], sm.q[sel]
+        assert np.all(np.diff(k) >= 0)
+        # one unbroken arc of arm angles (or the whole circle), each sample a short step from one at the
+        # neighbouring arm angle
+        assert _contiguous_runs(k, n) == 1
+        for i in range(len(k)):
+            nb = ((k - k[i]) % n == 1) | ((k[i] - k) % n == 1)
+            if len(np.unique(k)) > 1:
+                assert np.abs(qb[nb] - qb[i]).max(axis=1).min() <= MAX_STEP
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_self_motion_agrees_with_ik_at_every_arm_angle(side: str, seed: int) -> None:
+    arm = yumi.arm(side)
+    q = random_q(arm, np.random.default_rng([26, seed]), 1)[0]
+    T = arm.fk(q)
+    n = 24
+    psis = -np.pi + 2 * np.pi * np.arange(n) / n
+    ref = arm.ik(np.repeat(T[None], n, axis=0), psis)
+    fast = arm.ik_self_motion(T, n)
+    full = arm.ik_self_motion(T, n, full_every=1)
+    assert np.allclose(fast.psi, psis) and np.allclose(full.psi, psis)
+    for k in range(n):
+        # every sample of the walk is one of ik(T, psi_k)'s solutions (nothing invented, no duplicates) ...
+        for sm in (fast, full):
+            at = sm.at(k)
+            assert len(at) <= len(ref[k])
+            for row in at:
+                assert np.abs(ref[k] - row).max(axis=1).min() < 1e-6
+        # ... and with a complete solve at every arm angle, all of them
+        assert len(full.at(k)) == len(ref[k])
+
+
+def test_the_walk_finds_what_complete_solves_find_on_the_curves_it_walks() -> None:
+    """A complete solve at one arm angle seeds every curve through it: the walk then finds, at every
+    other arm angle, at least the samples of those curves that per-angle solves find."""
+    arm = yumi.arm("right")
+    q = random_q(arm, np.random.default_rng(27), 1)[0]
+    T = arm.fk(q)
+    n = 32
+    one = arm.ik_self_motion(T, n, full_every=n)
+    every = arm.ik_self_motion(T, n, full_every=1)
+    assert len(one) <= len(every)
+    found = sum(np.abs(every.at(k) - row).max(axis=1).min() < 1e-6 for k in range(n) for row in one.at(k))
+    assert found == len(one)
+    # the complete solve at psi_0 contributes all of ik(T, psi_0)
+    assert len(one.at(0)) == len(arm.ik(T, one.psi[0]))
