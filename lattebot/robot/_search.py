@@ -458,3 +458,47 @@ def solve_batch(arm, grid, poses, near, near_fold, sub, newton_iters, partner_si
         s_all[m:m + k] = ss[n]
         m += k
     return q_all, e_all, s_all, counts
+
+
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def solve_batch_parallel(arm, grid, poses, near, near_fold, sub, newton_iters, partner_sigma, tol, cap):  # type: ignore[no-untyped-def]
+    """solve_batch() with the poses spread over threads (numba prange): each pose is solved by the same
+    serial solve() with its own scratch, so the answers are bit for bit those of one call per pose.
+    Up to ``cap`` solutions per pose go through per-pose slots; a pose with more is solved again
+    serially. Returns (q (M, 7), residual (M,), sigma (M,), counts (N,))."""
+    N = poses.shape[0]
+    n2, n6 = grid[0].shape[0], grid[1].shape[0]
+    qb = np.empty((N, cap, 7))
+    eb = np.empty((N, cap))
+    sb = np.empty((N, cap))
+    counts = np.empty(N, dtype=np.int64)
+    for n in numba.prange(N):
+        r = np.empty((2, 3, n2, n6))
+        q, e, s = solve(arm, grid, poses[n], r, near, near_fold, sub, newton_iters, partner_sigma, tol)
+        c = q.shape[0]
+        counts[n] = c
+        if c <= cap:
+            qb[n, :c] = q
+            eb[n, :c] = e
+            sb[n, :c] = s
+    total = 0
+    for n in range(N):
+        total += counts[n]
+    q_all = np.empty((total, 7))
+    e_all = np.empty(total)
+    s_all = np.empty(total)
+    r = np.empty((2, 3, n2, n6))
+    m = 0
+    for n in range(N):
+        c = counts[n]
+        if c <= cap:
+            q_all[m:m + c] = qb[n, :c]
+            e_all[m:m + c] = eb[n, :c]
+            s_all[m:m + c] = sb[n, :c]
+        else:
+            q, e, s = solve(arm, grid, poses[n], r, near, near_fold, sub, newton_iters, partner_sigma, tol)
+            q_all[m:m + c] = q
+            e_all[m:m + c] = e
+            s_all[m:m + c] = s
+        m += c
+    return q_all, e_all, s_all, counts

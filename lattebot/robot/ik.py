@@ -49,6 +49,8 @@ RESIDUAL_TOL = 1e-10
 #: Newton's root test (largest component of the residual): half the bound, so that the rotation
 #: error's norm (up to sqrt(3) times its largest component) stays below RESIDUAL_TOL too.
 ACCEPT_TOL = RESIDUAL_TOL / 2
+#: Batches of at least this many poses are solved on numba's threads (one pose per task).
+PARALLEL_FROM = 8
 #: Smallest singular value of the augmented Jacobian below which a solution is flagged near-singular.
 SINGULAR_SIGMA = 1e-3
 
@@ -185,8 +187,12 @@ class IKArm(Arm):
         if not np.all(defined):
             raise InputError(f"pose {int(np.argmin(defined))}: the shoulder-wrist line is parallel to the arm-angle "
                              "reference: arm angle undefined")
-        q, err, sigma, counts = _search.solve_batch(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD, SUBGRID,
-                                                    NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
+        if len(poses) >= PARALLEL_FROM:  # threads over poses: the same answers, bit for bit
+            q, err, sigma, counts = _search.solve_batch_parallel(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD,
+                                                                 SUBGRID, NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL, 32)
+        else:
+            q, err, sigma, counts = _search.solve_batch(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD,
+                                                        SUBGRID, NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
         ends = np.cumsum(counts)
         return [IKSolutions(q[e - c:e], err[e - c:e], sigma[e - c:e], sigma[e - c:e] < SINGULAR_SIGMA)
                 for c, e in zip(counts, ends)]
