@@ -50,13 +50,18 @@ def main() -> None:
                 for k in range(args.n):
                     mine = sm.at(k)
                     hit += sum(bool(len(mine)) and np.abs(mine - r).max(axis=1).min() < 1e-6 for r in ref.at(k))
-                res[s]["found"].append(hit / max(len(ref), 1))
+                if len(ref):  # poses without any in-limit solution say nothing about completeness
+                    res[s]["found"].append(hit / len(ref))
+                res[s].setdefault("hits", []).append(hit)
+                res[s].setdefault("ref", []).append(len(ref))
         out[side] = {}
         for s in settings:
             t = stats_us(res[s]["times"])
+            pooled = sum(res[s]["hits"]) / max(sum(res[s]["ref"]), 1)
             out[side][str(s)] = {"time": t, "found_fraction_of_full": float(np.mean(res[s]["found"])),
+                                 "found_pooled": pooled, "found_min": float(np.min(res[s]["found"])),
                             "branches_mean": float(np.mean(res[s]["branches"]))}
-            rows.append((side, "probes" if s is None else str(s), f"{t['median_us'] / 1e3:.2f}", f"{np.mean(res[s]['found']) * 100:.1f} %",
+            rows.append((side, "probes" if s is None else str(s), f"{t['median_us'] / 1e3:.2f}", f"{np.mean(res[s]['found']) * 100:.1f} % (pooled {pooled * 100:.1f} %, worst pose {np.min(res[s]['found']) * 100:.0f} %)",
                          f"{np.mean(res[s]['branches']):.1f}"))
     print(f"\n== ik_self_motion(T, {args.n}): {args.poses} random poses per arm ==")
     print(table(rows, ("arm", "full_every", "median ms", "samples found (of full_every=1)", "branches")))

@@ -243,7 +243,7 @@ def _find(rq, nxt, head, k, q):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def trace(arm, Tf, psis, seeds, seed_k, through_limits, max_step, budget, stats):  # type: ignore[no-untyped-def]
+def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, flip_points, stats):  # type: ignore[no-untyped-def]
     """Walk the self-motion of flange pose Tf (4, 4) from each seed (K, 7), a solution at psis[seed_k].
 
     Returns (q (M, 7) unwrapped, k (M,), seg (M,), seq (M,)) of every sample walked (outside the
@@ -251,7 +251,7 @@ def trace(arm, Tf, psis, seeds, seed_k, through_limits, max_step, budget, stats)
     n = psis.shape[0]
     dpsi = 2.0 * math.pi / n
     lower, upper = arm_lower(arm), arm_upper(arm)
-    cap = 16 * n + seeds.shape[0]
+    cap = 16 * n + seeds_in.shape[0]
     rq = np.empty((cap, 7))
     rk = np.empty(cap, dtype=np.int64)
     rseg = np.empty(cap, dtype=np.int64)
@@ -267,10 +267,20 @@ def trace(arm, Tf, psis, seeds, seed_k, through_limits, max_step, budget, stats)
     qp = np.empty(7)
     orient = np.empty(7)
     xprev = np.zeros(7)
-    for s in range(seeds.shape[0]):
+    # the seed queue: the given seeds, then the flips of walked samples
+    ns = seeds_in.shape[0]
+    seeds = np.empty((max(ns, 1) + 64, 7))
+    seed_k = np.empty(max(ns, 1) + 64, dtype=np.int64)
+    seeds[:ns] = seeds_in
+    seed_k[:ns] = seed_k_in
+    g = np.empty(7)
+    s = -1
+    while s + 1 < ns:
+        s += 1
         k0 = seed_k[s]
         if _find(rq, nxt, head, k0, seeds[s]) >= 0:
             continue
+        m_first = m
         base = nseg
         nseg += 1
         for d in (1, -1):
@@ -374,6 +384,39 @@ def trace(arm, Tf, psis, seeds, seed_k, through_limits, max_step, budget, stats)
                 nxt[m] = head[k]
                 head[k] = m
                 m += 1
+        # flips of a few walked samples at their arm angle: shoulder (q1 + pi, -q2, q3 + pi), wrist
+        # (q5 + pi, -q6, q7 + pi) and both. For intersecting axes they are exact solutions; YuMi's
+        # are offset, and Newton from them lands on another curve of the self-motion more often than not
+        walked = m - m_first
+        if flip_points > 0 and walked > 0:
+            stride = max(1, walked // flip_points)
+            for i in range(m_first, m, stride):
+                if not _inside_some_turn(rq[i], lower, upper):
+                    continue
+                for f in range(3):
+                    for j in range(7):
+                        g[j] = rq[i, j]
+                    if f != 1:
+                        g[0] += math.pi
+                        g[1] = -g[1]
+                        g[2] += math.pi
+                    if f != 0:
+                        g[4] += math.pi
+                        g[5] = -g[5]
+                        g[6] += math.pi
+                    if not (lower[1] - 0.2 <= g[1] <= upper[1] + 0.2 and lower[5] - 0.2 <= g[5] <= upper[5] + 0.2):
+                        continue
+                    err = _newton(arm, Tf, psis[rk[i]], g, 8, ws)
+                    if not (err < STOP * 50 and _inside_some_turn(g, lower, upper)):
+                        continue
+                    if _find(rq, nxt, head, rk[i], g) >= 0:
+                        continue
+                    if ns == seeds.shape[0]:
+                        seeds = np.vstack((seeds, np.empty_like(seeds)))
+                        seed_k = np.concatenate((seed_k, np.empty_like(seed_k)))
+                    seeds[ns] = g
+                    seed_k[ns] = rk[i]
+                    ns += 1
     return rq[:m].copy(), rk[:m].copy(), rseg[:m].copy(), rseq[:m].copy()
 
 
@@ -447,10 +490,11 @@ def assemble(arm, rq, rk, rseg, rseq):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def probe(arm, Tf, psis, starts, iters):  # type: ignore[no-untyped-def]
+def probe(arm, free, Tf, psis, starts, iters, margin):  # type: ignore[no-untyped-def]
     """Seeds for the walk without a complete solve: damped least squares on the pose alone from each
     of starts (S, 7) (clamped to the limits), then Newton at the nearest sampled arm angle. Returns
-    (q (m, 7), k (m,)) of those that converged inside the limits (up to whole turns)."""
+    (q (m, 7), k (m,)) of those that converged within ``margin`` (rad) of the limits (up to whole turns).
+    ``free``: the arm packed with wider limits, for the local solve (unclamped where they are wide)."""
     n = psis.shape[0]
     lower, upper = arm_lower(arm), arm_upper(arm)
     J = np.empty((6, 7))
@@ -464,14 +508,14 @@ def probe(arm, Tf, psis, starts, iters):  # type: ignore[no-untyped-def]
     m = 0
     for s in range(starts.shape[0]):
         q = starts[s].copy()
-        err, _ = _dls(arm, Tf, q, iters, 0.6, J, R, p, ws[0], e, y)
+        err, _ = _dls(free, Tf, q, iters, 0.6, J, R, p, ws[0], e, y)
         if not err < 1e-9:
             continue
         _aug(arm, Tf, 0.0, q, ws[1], ws[0], ws[3], ws[4])
         psi = ws[1][6]  # psi(q) - 0
         k = int(math.floor((psi + math.pi) / (2.0 * math.pi) * n + 0.5)) % n
         err = _newton(arm, Tf, psis[k], q, 10, ws)
-        if err < STOP * 50 and _inside_some_turn(q, lower, upper):
+        if err < STOP * 50 and _inside_some_turn(q, lower - margin, upper + margin):
             out[m] = q
             ks[m] = k
             m += 1

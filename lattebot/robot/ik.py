@@ -86,6 +86,9 @@ class IKArm(Arm):
                                       self.shoulder, self._wrist_zero, self.reference, self.lower, self.upper)
         self._grid_pack = _pack.pack_grid(self._pack, q2, q6)
         self._probe_starts = probe_starts(self)  # the self-motion's local-solve seeds
+        wide = np.full(7, 10.0)  # and their local solves, unclamped
+        self._free_pack = _pack.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
+                                         self.shoulder, self._wrist_zero, self.reference, -wide, wide)
         self._r = np.empty((2, 3, len(q2), len(q6)))  # grid residuals, scratch
         self._pose = np.empty(_pack.POSE_SIZE)  # one prepared target, scratch
         self._max_reach: float | None = None

@@ -45,6 +45,12 @@ SAME = 1e-6
 PROBES = 24
 PROBE_ITERS = 15
 PROBE_SEED = 0
+PROBE_SPREAD = 0.8
+#: With through_limits the probes' local solves are not clamped to the limits, and a probe that
+#: converges within this margin (rad) outside them seeds the walk too.
+PROBE_MARGIN = 0.3
+#: Walked samples per seed whose shoulder and wrist flips seed the walk too.
+FLIP_POINTS = 2
 
 
 @dataclass(frozen=True)
@@ -79,7 +85,7 @@ def probe_starts(arm: Any) -> np.ndarray:
     pulled 10 % toward the middle) for the pose-only local solves that seed the walk."""
     u = np.random.default_rng(PROBE_SEED).uniform(size=(PROBES, 7))
     mid = (arm.lower + arm.upper) / 2
-    return np.ascontiguousarray(mid + 0.9 * (u * (arm.upper - arm.lower) + arm.lower - mid))
+    return np.ascontiguousarray(mid + PROBE_SPREAD * (u * (arm.upper - arm.lower) + arm.lower - mid))
 
 
 def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", full_every: int | None = None,
@@ -95,11 +101,12 @@ def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", ful
     psis = -np.pi + 2 * np.pi * np.arange(n) / n
     full = np.arange(0, n, full_every) if full_every is not None else np.arange(0)
     full_q, full_k = arm._self_motion_seeds(Tf, psis, full)
-    probe_q, probe_k = _trace.probe(arm._pack, Tf, psis, arm._probe_starts, PROBE_ITERS)
+    probe_q, probe_k = _trace.probe(arm._pack, arm._free_pack if through_limits else arm._pack, Tf, psis,
+                                    arm._probe_starts, PROBE_ITERS, PROBE_MARGIN if through_limits else 0.0)
     seeds, seed_k = np.concatenate([full_q, probe_q]), np.concatenate([full_k, probe_k])
     stats = np.zeros(4, dtype=np.int64)
     rq, rk, rseg, rseq = _trace.trace(arm._pack, Tf, psis, np.ascontiguousarray(seeds), seed_k.astype(np.int64),
-                                      bool(through_limits), MAX_STEP, 4 * int(n), stats)
+                                      bool(through_limits), MAX_STEP, 4 * int(n), FLIP_POINTS, stats)
     q, k, branch = _trace.assemble(arm._pack, rq, rk, rseg, rseq)
     if len(branch):  # branches numbered 0 .. in order of first appearance
         _, branch = np.unique(branch, return_inverse=True)
