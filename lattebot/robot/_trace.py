@@ -40,16 +40,16 @@ _JIT = dict(cache=True, error_model="numpy")
 STOP = 1e-12
 #: Newton accepts without another evaluation after a step below this (rad): the residual is then of
 #: the order of the step squared.
-TINY = 1e-8
+TINY = 1e-6
 #: A psi step whose predictor moves a joint further than this (rad) goes by arc length instead.
 PRED_MAX = 0.3
 #: A psi step's Newton answer must lie within PRED_TOL + PRED_REL * |predictor step| of the predictor.
 PRED_TOL = 0.03
 PRED_REL = 0.25
 #: Arc-length step (joint-space norm, rad): first, smallest, largest; steps per fold passage.
-ARC_H0 = 0.03
+ARC_H0 = 0.06
 ARC_HMIN = 1e-4
-ARC_HMAX = 0.12
+ARC_HMAX = 0.25
 ARC_STEPS = 400
 #: Two samples at one arm angle closer than this in every joint (rad, modulo 2 pi) are the same.
 SAME = 1e-6
@@ -70,10 +70,11 @@ def _aug(arm, Tf, psi, q, F, A, zs, os):  # type: ignore[no-untyped-def]
 def _newton(arm, Tf, psi, q, iters, ws):  # type: ignore[no-untyped-def]
     """Newton at arm angle psi from q (in place); returns the final max |residual|. On convergence ws's
     A holds the augmented Jacobian at q (the last evaluation is not followed by a solve)."""
-    A, F, dq, zs, os, B, x = ws
+    A, F, dq, zs, os, B, x, evals = ws
     err = 1e300
     for it in range(iters + 1):
         _aug(arm, Tf, psi, q, F, A, zs, os)
+        evals[0] += 1
         err = 0.0
         for i in range(7):
             err = max(err, abs(F[i]))
@@ -113,9 +114,10 @@ def _tangent(A, row6, ws, t):  # type: ignore[no-untyped-def]
 
 @numba.njit(**_JIT)
 def workspace():  # type: ignore[no-untyped-def]
-    """A, F, dq (Newton), zs, os (the chain), B (a copy for factoring), x (7,)."""
+    """A, F, dq (Newton), zs, os (the chain), B (a copy for factoring), x (7,), and a count of the
+    evaluations of the augmented system (1,)."""
     return (np.empty((7, 7)), np.empty(7), np.empty(7), np.empty((7, 3)), np.empty((7, 3)), np.empty((7, 7)),
-            np.empty(7))
+            np.empty(7), np.zeros(1, dtype=np.int64))
 
 
 @numba.njit(**_JIT)
@@ -124,7 +126,7 @@ def _arc(arm, Tf, psis, q, k, d, orient, ws, out_q):  # type: ignore[no-untyped-
     ``orient`` until the arm angle crosses psis[k + d] (returns d) or comes back across psis[k] (the
     fold's partner: returns -d). The sample there, polished at its arm angle, goes into out_q;
     returns 0 where the continuation fails."""
-    A, F, dq, zs, os, B, x = ws
+    A, F, dq, zs, os, B, x, evals = ws
     n = psis.shape[0]
     dpsi = 2.0 * math.pi / n
     psi_k = psis[k]
@@ -152,6 +154,7 @@ def _arc(arm, Tf, psis, q, k, d, orient, ws, out_q):  # type: ignore[no-untyped-
         rel = 0.0
         for it in range(8):
             _aug(arm, Tf, psi_k, qc, F, A, zs, os)
+            evals[0] += 1
             rel = F[6]
             err = 0.0
             for i in range(6):
@@ -261,7 +264,7 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
     m = 0
     nseg = 0
     ws = workspace()
-    A, F, dq, zs, os, B, x = ws
+    A, F, dq, zs, os, B, x, evals = ws
     q = np.empty(7)
     qn = np.empty(7)
     qp = np.empty(7)
@@ -306,36 +309,40 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
             err = _newton(arm, Tf, psis[k], q, 6, ws)  # A at the seed
             have_a = err < STOP * 50
             smooth = False
+            last_mult = 1
             for _ in range(budget):
                 took = False
                 if have_a and _tangent(A, A[6], ws, x):  # dq/dpsi
                     big = 0.0
                     for i in range(7):
-                        # second order from the previous sample's tangent where there is one
-                        curve = 0.5 * (x[i] - xprev[i]) if smooth else 0.0
-                        qp[i] = q[i] + step * dpsi * (x[i] + curve)
-                        big = max(big, abs(step * dpsi * x[i]))
-                        xprev[i] = x[i]
-                    if big <= PRED_MAX:
-                        kn = (k + step) % n
+                        big = max(big, abs(dpsi * x[i]))
+                    mult = 1  # (two arm angles at a time far outside the limits saved 3 % of the work: not kept)
+                    while big <= PRED_MAX and mult >= 1:
                         for i in range(7):
+                            # second order from the previous sample's tangent where there is one
+                            curve = 0.5 * (x[i] - xprev[i]) / last_mult if smooth else 0.0
+                            qp[i] = q[i] + step * dpsi * (mult * x[i] + mult * mult * curve)
                             qn[i] = qp[i]
+                        kn = (k + mult * step) % n
                         err = _newton(arm, Tf, psis[kn], qn, 8, ws)
                         off = 0.0
                         moved = 0.0
                         for i in range(7):
                             off = max(off, abs(qn[i] - qp[i]))
                             moved = max(moved, abs(qn[i] - q[i]))
-                        if err < STOP * 50 and off <= PRED_TOL + PRED_REL * big and moved <= max_step:
+                        if err < STOP * 50 and off <= PRED_TOL + PRED_REL * mult * big and moved <= max_step:
                             took = True
                             smooth = True
                             stats[0] += 1
                             for i in range(7):
                                 orient[i] = step * x[i]
+                                xprev[i] = x[i]
+                            last_mult = mult
                             k = kn
-                            seq += d
-                        else:
-                            _aug(arm, Tf, psis[k], q, F, A, zs, os)  # A back at q for the arc step
+                            seq += mult * d
+                            break
+                        _aug(arm, Tf, psis[k], q, F, A, zs, os)  # A back at q for another try
+                        mult -= 1
                 if not took:
                     smooth = False
                     stats[1] += 1
@@ -417,6 +424,7 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
                     seeds[ns] = g
                     seed_k[ns] = rk[i]
                     ns += 1
+    stats[4] += evals[0]
     return rq[:m].copy(), rk[:m].copy(), rseg[:m].copy(), rseq[:m].copy()
 
 

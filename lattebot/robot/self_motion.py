@@ -104,7 +104,7 @@ def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", ful
     probe_q, probe_k = _trace.probe(arm._pack, arm._free_pack if through_limits else arm._pack, Tf, psis,
                                     arm._probe_starts, PROBE_ITERS, PROBE_MARGIN if through_limits else 0.0)
     seeds, seed_k = np.concatenate([full_q, probe_q]), np.concatenate([full_k, probe_k])
-    stats = np.zeros(4, dtype=np.int64)
+    stats = np.zeros(5, dtype=np.int64)
     rq, rk, rseg, rseq = _trace.trace(arm._pack, Tf, psis, np.ascontiguousarray(seeds), seed_k.astype(np.int64),
                                       bool(through_limits), MAX_STEP, 4 * int(n), FLIP_POINTS, stats)
     q, k, branch = _trace.assemble(arm._pack, rq, rk, rseg, rseq)
