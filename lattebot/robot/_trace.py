@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from lattebot.robot import _chain
-from lattebot.robot._local import _dls
+from lattebot.robot import _vec as v3
 from lattebot.robot._pack import arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0
 
 _JIT = dict(cache=True, error_model="numpy")
@@ -498,6 +498,48 @@ def assemble(arm, rq, rk, rseg, rseq):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
+def _dls_rough(arm, T, q, max_iter, J, R, p, A, e, y):  # type: ignore[no-untyped-def]
+    """Damped least squares on the flange pose from q (in place), as ``_local._dls`` but only to 1e-6 (Newton
+    at the arm angle polishes it). (Giving up on starts still 0.05 off after half the iterations lost 3 % of
+    the samples on one arm: not kept.)
+    Returns the max abs error."""
+    H, O, FR, Fp = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm)
+    lower, upper = arm_lower(arm), arm_upper(arm)
+    err = 1e300
+    for it in range(max_iter + 1):
+        _chain.fk_jac(H, O, FR, Fp, q, R, p, J)
+        w = _chain.rot_log(v3.mm(v3.mat(T), v3.tr(v3.mat(R))))
+        for i in range(3):
+            e[i] = T[i, 3] - p[i]
+            e[3 + i] = w[i]
+        err = 0.0
+        for i in range(6):
+            err = max(err, abs(e[i]))
+        if err < 1e-6 or it == max_iter:
+            break
+        lam2 = min(1e-2, err * err)
+        for a in range(6):
+            for b in range(6):
+                acc = 0.0
+                for k in range(7):
+                    acc += J[a, k] * J[b, k]
+                A[a, b] = acc + (lam2 if a == b else 0.0)
+        if not _chain.solve_n(A, e, y, 6):
+            break
+        n = 0.0
+        for k in range(7):
+            acc = 0.0
+            for a in range(6):
+                acc += J[a, k] * y[a]
+            e[k] = acc
+            n = max(n, abs(acc))
+        f = 1.0 if n <= 0.6 else 0.6 / n
+        for k in range(7):
+            q[k] = min(upper[k], max(lower[k], q[k] + f * e[k]))
+    return err
+
+
+@numba.njit(**_JIT)
 def probe(arm, free, Tf, psis, starts, iters, margin):  # type: ignore[no-untyped-def]
     """Seeds for the walk without a complete solve: damped least squares on the pose alone from each
     of starts (S, 7) (clamped to the limits), then Newton at the nearest sampled arm angle. Returns
@@ -516,8 +558,8 @@ def probe(arm, free, Tf, psis, starts, iters, margin):  # type: ignore[no-untype
     m = 0
     for s in range(starts.shape[0]):
         q = starts[s].copy()
-        err, _ = _dls(free, Tf, q, iters, 0.6, J, R, p, ws[0], e, y)
-        if not err < 1e-9:
+        err = _dls_rough(free, Tf, q, iters, J, R, p, ws[0], e, y)
+        if not err < 1e-6:
             continue
         _aug(arm, Tf, 0.0, q, ws[1], ws[0], ws[3], ws[4])
         psi = ws[1][6]  # psi(q) - 0

@@ -45,7 +45,7 @@ SAME = 1e-6
 PROBES = 24
 PROBE_ITERS = 15
 PROBE_SEED = 0
-PROBE_SPREAD = 0.8
+PROBE_SPREAD = 1.0
 #: With through_limits the probes' local solves are not clamped to the limits, and a probe that
 #: converges within this margin (rad) outside them seeds the walk too.
 PROBE_MARGIN = 0.3
