@@ -80,11 +80,22 @@ def pose_err(arm: Any, q: np.ndarray, T: np.ndarray) -> np.ndarray:
     return np.maximum(dp, dr)
 
 
-def self_motion_part(arm: Any, X: np.ndarray, n_poses: int, rng: np.random.Generator) -> dict[str, Any]:
+def self_motion_part(arm: Any, X: np.ndarray, n_poses: int, rng: np.random.Generator, rounds: int = 1) -> dict[str, Any]:
     side = arm.side
     q = sample_q(arm, n_poses, rng)
     T = arm.fk(q)
     peer = run_ssik(side, T @ np.linalg.inv(X), "full", q_check=q[:50])
+    # with rounds > 1, ssik's batch and ours alternate and each pose keeps its best time of the rounds
+    # (the machine's load moves between the two processes' runs)
+    ours_best = np.full(n_poses, np.inf)
+    for r in range(1, rounds):
+        arm.ik_self_motion(T[0], 64)
+        for i in range(n_poses):
+            t0 = time.perf_counter()
+            arm.ik_self_motion(T[i], 64)
+            ours_best[i] = min(ours_best[i], time.perf_counter() - t0)
+        again = run_ssik(side, T @ np.linalg.inv(X), "full")
+        peer["times"] = np.minimum(peer["times"], again["times"])
     fk_check = float(np.abs(peer["fk_check"] - arm.fk(q[:50], frame=f"yumi_link_7_{side[0]}")).max())
     ends = np.cumsum(peer["counts"])
     peer_err = np.concatenate([pose_err(arm, peer["q"][e - c:e], T[i]) for i, (c, e) in
@@ -94,7 +105,7 @@ def self_motion_part(arm: Any, X: np.ndarray, n_poses: int, rng: np.random.Gener
     for i in tqdm(range(n_poses), desc=f"{side}: self-motion", file=sys.stderr, mininterval=0.5):
         t0 = time.perf_counter()
         sm = arm.ik_self_motion(T[i], 64)
-        times.append(time.perf_counter() - t0)
+        times.append(min(time.perf_counter() - t0, ours_best[i]))
         samples.append(len(sm))
         branches.append(sm.n_branches)
         errs.append(float(pose_err(arm, sm.q, T[i]).max(initial=0.0)))
@@ -169,6 +180,8 @@ def main() -> None:
     ap.add_argument("--paths", type=int, default=3)
     ap.add_argument("--arms", nargs="+", default=["right", "left"], choices=["right", "left"])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="self-motion: alternate ssik's batch and ours this many times, best time per pose")
     args = ap.parse_args()
     if not SSIK_PYTHON.exists():
         raise SystemExit(f"{SSIK_PYTHON} not found: set the peer up once with  bash benchmarks/peers/setup_peer.sh ssik")
@@ -179,7 +192,7 @@ def main() -> None:
         arm = yumi.arm(side, model="urdf")
         rng = np.random.default_rng([args.seed, 7, 0 if side == "right" else 1])
         X = link7_offset(arm, rng)
-        results[side] = {"flange_in_link7": X, "self_motion": self_motion_part(arm, X, args.poses, rng),
+        results[side] = {"flange_in_link7": X, "self_motion": self_motion_part(arm, X, args.poses, rng, args.rounds),
                          "tracking": tracking_part(arm, X, args.samples, args.paths, args.seed)}
     rows = []
     for side, r in results.items():

@@ -47,10 +47,12 @@ PRED_MAX = 0.3
 PRED_TOL = 0.03
 PRED_REL = 0.25
 #: Arc-length step (joint-space norm, rad): first, smallest, largest; steps per fold passage.
-ARC_H0 = 0.06
+ARC_H0 = 0.15
 ARC_HMIN = 1e-4
-ARC_HMAX = 0.25
+ARC_HMAX = 0.3
 ARC_STEPS = 400
+#: A flip guess this close (rad, every joint) to a walked sample at its arm angle is not polished.
+FLIP_NEAR = 0.3
 #: Two samples at one arm angle closer than this in every joint (rad, modulo 2 pi) are the same.
 SAME = 1e-6
 
@@ -230,13 +232,14 @@ def _inside_some_turn(q, lower, upper):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def _find(rq, nxt, head, k, q):  # type: ignore[no-untyped-def]
+def _find(rq, nxt, head, k, q, tol=SAME):  # type: ignore[no-untyped-def]
+    """A walked sample at arm angle k within tol (rad, modulo 2 pi) of q in every joint, or -1."""
     i = head[k]
     while i >= 0:
         same = True
         for j in range(7):
             dj = rq[i, j] - q[j]
-            if abs(dj - 2.0 * math.pi * math.floor(dj / (2.0 * math.pi) + 0.5)) > SAME:
+            if abs(dj - 2.0 * math.pi * math.floor(dj / (2.0 * math.pi) + 0.5)) > tol:
                 same = False
                 break
         if same:
@@ -246,11 +249,14 @@ def _find(rq, nxt, head, k, q):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, flip_points, stats):  # type: ignore[no-untyped-def]
+def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_points, stats):  # type: ignore[no-untyped-def]
     """Walk the self-motion of flange pose Tf (4, 4) from each seed (K, 7), a solution at psis[seed_k].
 
-    Returns (q (M, 7) unwrapped, k (M,), seg (M,), seq (M,)) of every sample walked (outside the
-    limits too where ``through_limits``); ``budget``: most samples per seed and direction."""
+    Returns (q (M, 7) unwrapped, k (M,), seg (M,), seq (M,)) of every sample walked, up to ``outside``
+    consecutive ones outside the limits; ``budget``: most samples per seed and direction; flip_points:
+    walked samples per seed whose flips are tried. stats (8,) counts psi steps taken, psi steps refused,
+    arc-length passages that found a sample, those that failed, the evaluations of the augmented system,
+    and of those the psi steps', the arcs' and the flips'."""
     n = psis.shape[0]
     dpsi = 2.0 * math.pi / n
     lower, upper = arm_lower(arm), arm_upper(arm)
@@ -310,6 +316,7 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
             have_a = err < STOP * 50
             smooth = False
             last_mult = 1
+            out_run = 0
             for _ in range(budget):
                 took = False
                 if have_a and _tangent(A, A[6], ws, x):  # dq/dpsi
@@ -324,7 +331,9 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
                             qp[i] = q[i] + step * dpsi * (mult * x[i] + mult * mult * curve)
                             qn[i] = qp[i]
                         kn = (k + mult * step) % n
+                        e0 = evals[0]
                         err = _newton(arm, Tf, psis[kn], qn, 8, ws)
+                        stats[5] += evals[0] - e0
                         off = 0.0
                         moved = 0.0
                         for i in range(7):
@@ -352,7 +361,9 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
                             orient[i] = step * x[i]
                     elif seq == 0:
                         break
+                    e0 = evals[0]
                     r = _arc(arm, Tf, psis, q, k, step, orient, ws, qn)
+                    stats[6] += evals[0] - e0
                     if r == 0:
                         stats[3] += 1
                         break
@@ -372,8 +383,12 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
                     seq += d  # (_arc's last Newton left A at the new sample)
                     for i in range(7):
                         orient[i] = qn[i] - q[i]
-                if not (through_limits or _inside_some_turn(qn, lower, upper)):
-                    break
+                if _inside_some_turn(qn, lower, upper):
+                    out_run = 0
+                else:
+                    out_run += 1
+                    if out_run > outside:
+                        break
                 if _find(rq, nxt, head, k, qn) >= 0:  # closed, or joined a walked stretch
                     break
                 for i in range(7):
@@ -413,7 +428,11 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, through_limits, max_step, budget, 
                         g[6] += math.pi
                     if not (lower[1] - 0.2 <= g[1] <= upper[1] + 0.2 and lower[5] - 0.2 <= g[5] <= upper[5] + 0.2):
                         continue
+                    if _find(rq, nxt, head, rk[i], g, FLIP_NEAR) >= 0:
+                        continue  # Newton would most likely land on that walked sample
+                    e0 = evals[0]
                     err = _newton(arm, Tf, psis[rk[i]], g, 8, ws)
+                    stats[7] += evals[0] - e0
                     if not (err < STOP * 50 and _inside_some_turn(g, lower, upper)):
                         continue
                     if _find(rq, nxt, head, rk[i], g) >= 0:

@@ -40,13 +40,16 @@ MAX_STEP = 0.5
 #: Two samples at one arm angle closer than this in every joint (rad) are the same solution.
 SAME = 1e-6
 #: Pose-only local solves from this many spread start configurations seed the walk, each with at most
-#: PROBE_ITERS damped least-squares iterations (bench_ik_self_motion.py: 16 / 24 / 32 probes found
-#: 87 / 90 / 93 % of the samples of a complete solve at every arm angle, right arm, 20 poses).
-PROBES = 24
+#: PROBE_ITERS damped least-squares iterations (12 / 16 / 24 probes: 98.3 / 98.8 / 99.1 % of the samples
+#: of a complete solve at every arm angle on the right arm, 95.9 / 96.2 / 96.4 % on the left, 20 poses).
+PROBES = 16
 PROBE_ITERS = 15
 PROBE_SEED = 0
+#: The start configurations fill this fraction of each joint's range about its middle (0.8: 1-2 % fewer
+#: samples found, the curves near the limits missed).
 PROBE_SPREAD = 1.0
-#: With through_limits the probes' local solves are not clamped to the limits, and a probe that
+#: With through_limits the walk goes on for up to n // 4 samples outside the limits (a whole circle found
+#: no more, 4 or 8 lost 1-2 %), the probes' local solves are not clamped to the limits, and a probe that
 #: converges within this margin (rad) outside them seeds the walk too.
 PROBE_MARGIN = 0.3
 #: Walked samples per seed whose shoulder and wrist flips seed the walk too.
@@ -104,9 +107,9 @@ def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", ful
     probe_q, probe_k = _trace.probe(arm._pack, arm._free_pack if through_limits else arm._pack, Tf, psis,
                                     arm._probe_starts, PROBE_ITERS, PROBE_MARGIN if through_limits else 0.0)
     seeds, seed_k = np.concatenate([full_q, probe_q]), np.concatenate([full_k, probe_k])
-    stats = np.zeros(5, dtype=np.int64)
+    stats = np.zeros(8, dtype=np.int64)
     rq, rk, rseg, rseq = _trace.trace(arm._pack, Tf, psis, np.ascontiguousarray(seeds), seed_k.astype(np.int64),
-                                      bool(through_limits), MAX_STEP, 4 * int(n), FLIP_POINTS, stats)
+                                      int(n) // 4 if through_limits else 0, MAX_STEP, 4 * int(n), FLIP_POINTS, stats)
     q, k, branch = _trace.assemble(arm._pack, rq, rk, rseg, rseq)
     if len(branch):  # branches numbered 0 .. in order of first appearance
         _, branch = np.unique(branch, return_inverse=True)
