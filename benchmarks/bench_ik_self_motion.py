@@ -1,6 +1,6 @@
 """What ``arm.ik_self_motion(T, n)`` finds and what it costs, by how often it solves completely.
 
-    .venv/bin/python benchmarks/bench_ik_self_motion.py [--poses 30] [--n 64] [--arms right left]
+    .venv/bin/python benchmarks/bench_ik_self_motion.py [--poses 30] [--n 64] [--arms right left] [--seed 3]
 
 For each pose (random in-limit configurations, model abb) the self-motion is sampled by the default
 (the walk seeded by pose-only probes, no complete solve: "probes") and with a complete solve at every
@@ -26,6 +26,7 @@ def main() -> None:
     ap.add_argument("--poses", type=int, default=30)
     ap.add_argument("--n", type=int, default=64)
     ap.add_argument("--arms", nargs="+", default=["right", "left"], choices=["right", "left"])
+    ap.add_argument("--seed", type=int, default=3, help="pose sample (the self-motion's constants were tuned on 3)")
     args = ap.parse_args()
     from lattebot.robot import yumi
 
@@ -33,7 +34,7 @@ def main() -> None:
     rows, out = [], {}
     for side in args.arms:
         arm = yumi.arm(side)
-        T = arm.fk(sample_q(arm, args.poses, np.random.default_rng([3, 0 if side == "right" else 1])))
+        T = arm.fk(sample_q(arm, args.poses, np.random.default_rng([args.seed, 0 if side == "right" else 1])))
         arm.ik_self_motion(T[0], args.n)
         res = {s: {"times": [], "found": [], "branches": []} for s in settings}
         print(f"{side}: load {open('/proc/loadavg').read().split()[:3]}", file=sys.stderr)

@@ -315,7 +315,6 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_po
             err = _newton(arm, Tf, psis[k], q, 6, ws)  # A at the seed
             have_a = err < STOP * 50
             smooth = False
-            last_mult = 1
             out_run = 0
             for _ in range(budget):
                 took = False
@@ -323,14 +322,13 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_po
                     big = 0.0
                     for i in range(7):
                         big = max(big, abs(dpsi * x[i]))
-                    mult = 1  # (two arm angles at a time far outside the limits saved 3 % of the work: not kept)
-                    while big <= PRED_MAX and mult >= 1:
+                    if big <= PRED_MAX:
                         for i in range(7):
                             # second order from the previous sample's tangent where there is one
-                            curve = 0.5 * (x[i] - xprev[i]) / last_mult if smooth else 0.0
-                            qp[i] = q[i] + step * dpsi * (mult * x[i] + mult * mult * curve)
+                            curve = 0.5 * (x[i] - xprev[i]) if smooth else 0.0
+                            qp[i] = q[i] + step * dpsi * (x[i] + curve)
                             qn[i] = qp[i]
-                        kn = (k + mult * step) % n
+                        kn = (k + step) % n
                         e0 = evals[0]
                         err = _newton(arm, Tf, psis[kn], qn, 8, ws)
                         stats[5] += evals[0] - e0
@@ -339,19 +337,17 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_po
                         for i in range(7):
                             off = max(off, abs(qn[i] - qp[i]))
                             moved = max(moved, abs(qn[i] - q[i]))
-                        if err < STOP * 50 and off <= PRED_TOL + PRED_REL * mult * big and moved <= max_step:
+                        if err < STOP * 50 and off <= PRED_TOL + PRED_REL * big and moved <= max_step:
                             took = True
                             smooth = True
                             stats[0] += 1
                             for i in range(7):
                                 orient[i] = step * x[i]
                                 xprev[i] = x[i]
-                            last_mult = mult
                             k = kn
-                            seq += mult * d
-                            break
-                        _aug(arm, Tf, psis[k], q, F, A, zs, os)  # A back at q for another try
-                        mult -= 1
+                            seq += d
+                        else:
+                            _aug(arm, Tf, psis[k], q, F, A, zs, os)  # A back at q for the arc step
                 if not took:
                     smooth = False
                     stats[1] += 1
