@@ -444,9 +444,10 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_po
 
 
 @numba.njit(**_JIT)
-def assemble(arm, rq, rk, rseg, rseq):  # type: ignore[no-untyped-def]
+def assemble(arm, rq, rk, rseg, rseq, n):  # type: ignore[no-untyped-def]
     """The in-limit solutions of the walked samples: every whole-turn variant inside the limits, with
-    its branch (one per stretch, variant and unbroken run). Returns (q (M, 7), k (M,), branch (M,))."""
+    its branch (one per stretch, variant and unbroken run; numbered from 0 in order of appearance).
+    Returns (q (M, 7), k (M,), branch (M,)) sorted by branch, then by arm-angle index k (< n)."""
     lower, upper = arm_lower(arm), arm_upper(arm)
     M = rq.shape[0]
     key = np.empty(M, dtype=np.int64)
@@ -509,7 +510,11 @@ def assemble(arm, rq, rk, rseg, rseq):  # type: ignore[no-untyped-def]
             ok[out] = rk[i]
             ob[out] = b
             out += 1
-    return oq[:out].copy(), ok[:out].copy(), ob[:out].copy()
+    key = np.empty(out, dtype=np.int64)
+    for i in range(out):
+        key[i] = ob[i] * n + ok[i]
+    order = np.argsort(key, kind="mergesort")
+    return oq[order].copy(), ok[order].copy(), ob[order].copy()
 
 
 @numba.njit(**_JIT)

@@ -208,17 +208,19 @@ class IKArm(Arm):
         full_every-th arm angle, continuation in between)."""
         return self_motion(self, T, n, frame, full_every, through_limits)
 
-    def _self_motion_seeds(self, Tf: np.ndarray, psis: np.ndarray, full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Check flange pose Tf (reach, arm angle defined) and solve it completely at the arm angles
-        psis[full], for the self-motion walk: (q (K, 7), arm-angle index (K,))."""
-        reach, defined = _pack.prepare_pose(self._pack, Tf, float(psis[0]), self._pose)
+    def _self_motion_check(self, Tf: np.ndarray, psi: float) -> None:
+        """Raise where flange pose Tf is out of reach or its arm angle undefined (for ik_self_motion)."""
+        reach, defined = _pack.prepare_pose(self._pack, Tf, psi, self._pose)
         if reach > self.max_reach + 1e-9:
             out = reach - self.max_reach
             raise UnreachableError(f"pose is out of reach of the {self.side} arm by {out * 1000:.1f} mm", distance=out)
         if not defined:
             raise InputError("the shoulder-wrist line is parallel to the arm-angle reference: arm angle undefined")
-        if len(full) == 0:
-            return np.empty((0, 7)), np.empty(0, dtype=np.int64)
+
+    def _self_motion_seeds(self, Tf: np.ndarray, psis: np.ndarray, full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Check flange pose Tf and solve it completely at the arm angles psis[full], for the self-motion
+        walk: (q (K, 7), arm-angle index (K,))."""
+        self._self_motion_check(Tf, float(psis[0]))
         poses = np.empty((len(full), _pack.POSE_SIZE))
         _pack.prepare_poses(self._pack, np.ascontiguousarray(Tf[None].repeat(len(full), 0)), psis[full], poses)
         q, _, _, counts = _search.solve_batch(self._pack, self._grid_pack, poses, NEAR_MISS, NEAR_FOLD, SUBGRID,

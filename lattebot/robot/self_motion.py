@@ -85,7 +85,7 @@ class SelfMotion:
 
 def probe_starts(arm: Any) -> np.ndarray:
     """PROBES deterministic start configurations spread over the joint limits (uniform from a fixed seed,
-    pulled 10 % toward the middle) for the pose-only local solves that seed the walk."""
+    over PROBE_SPREAD of each range about its middle) for the pose-only local solves that seed the walk."""
     u = np.random.default_rng(PROBE_SEED).uniform(size=(PROBES, 7))
     mid = (arm.lower + arm.upper) / 2
     return np.ascontiguousarray(mid + PROBE_SPREAD * (u * (arm.upper - arm.lower) + arm.lower - mid))
@@ -102,16 +102,18 @@ def self_motion(arm: Any, T: np.ndarray, n: int = 64, frame: str = "flange", ful
         raise InputError(f"full_every must be an integer in 1 .. n, got {full_every!r}")
     Tf = np.ascontiguousarray(arm._flange_target(T, frame), dtype=np.float64)
     psis = -np.pi + 2 * np.pi * np.arange(n) / n
-    full = np.arange(0, n, full_every) if full_every is not None else np.arange(0)
-    full_q, full_k = arm._self_motion_seeds(Tf, psis, full)
+    if full_every is None:
+        arm._self_motion_check(Tf, float(psis[0]))
+    else:
+        full_q, full_k = arm._self_motion_seeds(Tf, psis, np.arange(0, n, full_every))
     probe_q, probe_k = _trace.probe(arm._pack, arm._free_pack if through_limits else arm._pack, Tf, psis,
                                     arm._probe_starts, PROBE_ITERS, PROBE_MARGIN if through_limits else 0.0)
-    seeds, seed_k = np.concatenate([full_q, probe_q]), np.concatenate([full_k, probe_k])
+    if full_every is None:
+        seeds, seed_k = probe_q, probe_k
+    else:
+        seeds, seed_k = np.concatenate([full_q, probe_q]), np.concatenate([full_k, probe_k])
     stats = np.zeros(8, dtype=np.int64)
-    rq, rk, rseg, rseq = _trace.trace(arm._pack, Tf, psis, np.ascontiguousarray(seeds), seed_k.astype(np.int64),
-                                      int(n) // 4 if through_limits else 0, MAX_STEP, 4 * int(n), FLIP_POINTS, stats)
-    q, k, branch = _trace.assemble(arm._pack, rq, rk, rseg, rseq)
-    if len(branch):  # branches numbered 0 .. in order of first appearance
-        _, branch = np.unique(branch, return_inverse=True)
-    order = np.lexsort((k, branch))
-    return SelfMotion(psis, q[order], k[order], branch[order].astype(np.int64))
+    rq, rk, rseg, rseq = _trace.trace(arm._pack, Tf, psis, seeds, seed_k, int(n) // 4 if through_limits else 0,
+                                      MAX_STEP, 4 * int(n), FLIP_POINTS, stats)
+    q, k, branch = _trace.assemble(arm._pack, rq, rk, rseg, rseq, int(n))
+    return SelfMotion(psis, q, k, branch)
