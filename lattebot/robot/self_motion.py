@@ -52,8 +52,10 @@ PROBE_SPREAD = 1.0
 #: no more, 4 or 8 lost 1-2 %), the probes' local solves are not clamped to the limits, and a probe that
 #: converges within this margin (rad) outside them seeds the walk too.
 PROBE_MARGIN = 0.3
-#: Walked samples per seed whose shoulder and wrist flips seed the walk too.
-FLIP_POINTS = 2
+#: Walked samples per seed whose shoulder and wrist flips seed the walk too (2 / 8 / 16: 95.3 / 99.3 / 99.3 %
+#: of the samples on the left arm, 97.8 / 98.9 / 98.9 % on the right, 20 poses, for 556 / 675 / 767 evaluations
+#: of the augmented system per pose on the left).
+FLIP_POINTS = 8
 
 
 @dataclass(frozen=True)
