@@ -54,7 +54,7 @@ PROBE_SPREAD = 1.0
 PROBE_MARGIN = 0.3
 #: Walked samples per seed whose shoulder and wrist flips seed the walk too (2 / 8 / 16: 95.3 / 99.3 / 99.3 %
 #: of the samples on the left arm, 97.8 / 98.9 / 98.9 % on the right, 20 poses, for 556 / 675 / 767 evaluations
-#: of the augmented system per pose on the left).
+#: of the augmented system per pose on the left; bench_ik_self_motion.py --seed 11 poses).
 FLIP_POINTS = 8
 
 
