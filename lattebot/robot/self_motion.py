@@ -19,8 +19,8 @@ angles:
 It finds every in-limit sample of each self-motion curve that it reaches from a seed (with
 ``through_limits``, also the parts of the curve beyond a stretch outside the limits), and is complete
 at the arm angles of the complete solves. A curve that no probe lands on and that no complete solve
-meets is missed: by default (probes only) about 90 % of the samples that a complete solve at every arm
-angle finds, in about 1 ms; ``full_every=8`` found all of them in our runs, in about 7 ms
+meets is missed: by default (probes only) 98-99.5 % of the samples that a complete solve at every arm angle
+finds, pooled over random poses, in about 1 ms; ``full_every=8`` 99.5-100 %, in about 10 ms
 (docs/benchmarks.md, ``bench_ik_self_motion.py``).
 """
 
