@@ -53,6 +53,10 @@ ARC_HMAX = 0.3
 ARC_STEPS = 400
 #: A flip guess this close (rad, every joint) to a walked sample at its arm angle is not polished.
 FLIP_NEAR = 0.3
+#: At most MAX_WALKED * n samples are walked and MAX_FLIP_SEEDS * n flips seeded per pose (about 4 n walked
+#: on random poses): on an exact continuum (q2 = q6 = 0) every flip lands on another of its points.
+MAX_WALKED = 16
+MAX_FLIP_SEEDS = 2
 #: Two samples at one arm angle closer than this in every joint (rad, modulo 2 pi) are the same.
 SAME = 1e-6
 
@@ -284,7 +288,7 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_po
     seed_k[:ns] = seed_k_in
     g = np.empty(7)
     s = -1
-    while s + 1 < ns:
+    while s + 1 < ns and m < MAX_WALKED * n:
         s += 1
         k0 = seed_k[s]
         if _find(rq, nxt, head, k0, seeds[s]) >= 0:
@@ -317,6 +321,8 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_po
             smooth = False
             out_run = 0
             for _ in range(budget):
+                if m >= MAX_WALKED * n:
+                    break
                 took = False
                 if have_a and _tangent(A, A[6], ws, x):  # dq/dpsi
                     big = 0.0
@@ -432,6 +438,8 @@ def trace(arm, Tf, psis, seeds_in, seed_k_in, outside, max_step, budget, flip_po
                     if not (err < STOP * 50 and _inside_some_turn(g, lower, upper)):
                         continue
                     if _find(rq, nxt, head, rk[i], g) >= 0:
+                        continue
+                    if ns - seeds_in.shape[0] >= MAX_FLIP_SEEDS * n:
                         continue
                     if ns == seeds.shape[0]:
                         seeds = np.vstack((seeds, np.empty_like(seeds)))

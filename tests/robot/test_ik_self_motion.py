@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import random_q
 from lattebot.errors import InputError
-from lattebot.robot import yumi
+from lattebot.robot import _trace, yumi
 from lattebot.robot.geometry import wrap_to_pi
 from lattebot.robot.self_motion import MAX_STEP
 
@@ -132,3 +134,45 @@ def test_the_walk_finds_what_complete_solves_find_on_the_curves_it_walks() -> No
     assert found == len(one)
     # the complete solve at psi_0 contributes all of ik(T, psi_0)
     assert len(one.at(0)) == len(arm.ik(T, one.psi[0]))
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(data=st.data())
+def test_self_motion_samples_are_distinct_solutions_on_continuous_branches(side: str, data: st.DataObject) -> None:
+    arm = yumi.arm(side)
+    q = np.array([data.draw(st.floats(float(lo), float(hi))) for lo, hi in zip(arm.lower, arm.upper)])
+    T = arm.fk(q)
+    n = 32
+    sm = arm.ik_self_motion(T, n)
+    if len(sm) == 0:
+        return
+    assert np.abs(arm.fk(sm.q) - T).max() < 1e-10
+    assert np.abs(wrap_to_pi(arm.sew_angle(sm.q) - sm.psi[sm.psi_index])).max() < 1e-10
+    assert np.all(arm.within_limits(sm.q))
+    for k in range(n):  # no solution twice at one arm angle
+        at = sm.at(k)
+        if len(at) > 1:
+            d = np.abs(at[:, None, :] - at[None, :, :]).max(axis=-1)
+            assert np.all(d[np.triu_indices(len(at), 1)] > 1e-6)
+    for b in range(sm.n_branches):
+        sel = sm.branch == b
+        k, qb = sm.psi_index[sel], sm.q[sel]
+        assert _contiguous_runs(k, n) == 1
+        if len(np.unique(k)) > 1:
+            for i in range(len(k)):
+                nb = ((k - k[i]) % n == 1) | ((k[i] - k) % n == 1)
+                assert np.abs(qb[nb] - qb[i]).max(axis=1).min() <= MAX_STEP
+
+
+def test_self_motion_on_an_exact_continuum_ends_with_valid_samples() -> None:
+    """At q2 = q6 = 0 the solutions form 2-D continua; every flip of a walked sample lands on another of
+    their points. Found by hypothesis: the walk went on for minutes before the caps on walked samples
+    and flip seeds (_trace.MAX_WALKED, MAX_FLIP_SEEDS)."""
+    arm = yumi.arm("left")
+    q = np.array([-0.99999, 8.9e-15, 1.6125417357783411, 0.378046403371056, 0.0, 0.0, -1.2e-38])
+    T = arm.fk(q)
+    sm = arm.ik_self_motion(T, 32)
+    assert 0 < len(sm) <= 9 * _trace.MAX_WALKED * 32  # every walked sample with its whole-turn variants at most
+    assert np.abs(arm.fk(sm.q) - T).max() < 1e-10
+    assert np.all(arm.within_limits(sm.q))
