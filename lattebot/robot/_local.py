@@ -166,31 +166,6 @@ def track(arm, T, Tf, q_start, psi, max_iter, max_step, max_jump, tol, q_out):  
 
 
 @numba.njit(**_JIT)
-def track_arm_angle(arm, Tf, psis, q0, k0, step, count, max_jump, tol, out):  # type: ignore[no-untyped-def]
-    """Continue the solution q0 at arm angle psis[k0] to psis[k0 + step], psis[k0 + 2 step], ... (indices
-    modulo len(psis)), at most ``count`` steps: Newton on the augmented system from the previous
-    sample, accepted when it converges inside the limits and no joint moves more than max_jump.
-    Writes the samples into out (count, 7); returns how many were accepted (the branch ends at a
-    fold of the arm angle, a joint limit or a singularity)."""
-    lower, upper = arm_lower(arm), arm_upper(arm)
-    ws = _newton_workspace()
-    n = psis.shape[0]
-    q = q0.copy()
-    prev = q0.copy()
-    for s in range(count):
-        k = (k0 + (s + 1) * step) % n
-        err = _newton_at_arm_angle(arm, Tf, psis[k], q, 10, ws)
-        if not err < tol or not _inside(q, lower, upper):
-            return s
-        for j in range(7):
-            if abs(q[j] - prev[j]) > max_jump:
-                return s
-        out[s] = q
-        prev[:] = q
-    return count
-
-
-@numba.njit(**_JIT)
 def rigid_batch(T, tol):  # type: ignore[no-untyped-def]
     """rigid() for each of T (N, 4, 4)."""
     out = np.empty(T.shape[0], dtype=np.bool_)
