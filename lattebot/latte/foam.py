@@ -195,6 +195,7 @@ class SurfaceSim(SurfaceGrid):
         self._paused = 0.0  # s since floating milk last arrived
         self._pop_age = 0.0  # s of floating pour into the current population
         self._stroke: tuple[float, float] | None = None  # landing point's direction of travel
+        self._set_out = (0.0, 0.0)  # the direction its current stroke set out in
         self.folds = 0  # new populations started (pauses and stroke reversals)
 
     @property
@@ -406,10 +407,18 @@ class SurfaceSim(SurfaceGrid):
                 vx, vy = float(sc.land_vx[k]), float(sc.land_vy[k])
                 speed = math.hypot(vx, vy)
                 if speed >= p.fold_speed:
+                    # a reversal: the landing point now runs against the way it last ran (it
+                    # turned through a halt), or more than 90 deg from the way its stroke set
+                    # out (it swept round: a hand drawing back at the stroke's end)
                     d = (vx / speed, vy / speed)
-                    if (self._stroke is not None and d[0] * self._stroke[0] + d[1] * self._stroke[1] < 0.0
-                            and self._pop_age >= p.foam_set_time):
-                        new = True
+                    if self._stroke is not None and (
+                            d[0] * self._stroke[0] + d[1] * self._stroke[1] < 0.0
+                            or d[0] * self._set_out[0] + d[1] * self._set_out[1] < 0.0):
+                        if self._pop_age >= p.foam_set_time:
+                            new = True
+                        self._set_out = d
+                    elif self._stroke is None:
+                        self._set_out = d
                     self._stroke = d
             if new and self._has_foam and self._fc[self._pop].sum() * hx * hy / ML >= p.raft_min_ml:
                 self._pop = (self._pop + 1) % (self._fc.shape[0] - 1)

@@ -72,7 +72,9 @@ class SurfaceParams:
     #: reversal starts a new population (0 disables)
     fold_speed: float = 0.04
     seam_length: float = 3e-3  #: m: reach of the coffee film between foams of different pours
-    seam_pressure: float = 0.08  #: m/s: speed at which that film pushes the two foams apart
+    #: m/s: speed at which that film pushes the two foams apart (0.08 before: wider seams,
+    #: the rosetta's mirrored seams then fall on the other side's leaves, IoU 0.71 -> 0.79)
+    seam_pressure: float = 0.04
     visible_thickness: float = 1.0e-3  #: m: foam thinner than this is translucent
     #: m: floating foam arriving at Q_f (m^3/s) makes Q_f / foam_source_depth of surface per s
     foam_source_depth: float = 0.03

@@ -234,7 +234,7 @@ class RosettaParams:
     switch_fill_ml: float = 120.0  #: about half full
     design_height: float = 0.006
     start_y: float = -0.012  #: m: the wiggle starts past the centre (the jet pushes it forward)
-    wiggle_amplitude: float = 0.006  #: m: half of the ~1 cm side-to-side stroke
+    wiggle_amplitude: float = 0.005  #: m: half of the ~1 cm side-to-side stroke
     wiggle_hz: float = 3.0  #: side-to-side strokes per second (vendor figure)
     leaves: int = 9  #: wiggle periods (pairs of petals); each makes one leaf (6-7 counted at 256 x 256)
     step_back: float = 0.006  #: m per pair of petals, toward the pitcher (+y); about 5 mm
@@ -247,6 +247,10 @@ class RosettaParams:
     cut_speed: float = 0.15
     lift_time: float = 0.2  #: s to lift the spout into the cut after the wiggle
     cut_back: float = 0.004  #: m: the cut starts this far behind the wiggle's end
+    #: share of each side-to-side stroke, centred on its reversal, over which the hand steps
+    #: back (1: steadily all the time; smaller: the strokes run across at one distance and the
+    #: hand draws back at their ends)
+    step_share: float = 0.3
 
 
 def rosetta(params: RosettaParams = RosettaParams(), cup: Cup | None = None) -> PourProgram:
@@ -265,12 +269,19 @@ def rosetta(params: RosettaParams = RosettaParams(), cup: Cup | None = None) -> 
     dur = p.leaves / p.wiggle_hz
     amp, f = p.wiggle_amplitude, p.wiggle_hz
 
+    w = min(max(p.step_share, 1e-3), 1.0)
+
     def wiggle(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         env = np.minimum(1.0, s * dur / 0.15)
-        return amp * env * np.sin(2 * math.pi * f * s * dur), np.zeros_like(s)
+        u = 2.0 * f * s * dur  # half strokes done; reversals at u = k + 1/2
+        k = np.floor(u)
+        r = np.clip((u - k - 0.5) / w + 0.5, 0.0, 1.0)
+        steps = k + r * r * (3.0 - 2.0 * r) if w < 1.0 else u  # smoothed staircase
+        return amp * env * np.sin(math.pi * u), 0.5 * p.step_back * steps
 
     y_end = p.start_y + p.step_back * p.leaves
-    b.segment(dur, path=wiggle, y=y_end, flow=p.flow_top)
+    b.segment(dur, path=wiggle, flow=p.flow_top)
+    b.state["y"] = y_end
     b.segment(p.lift_time, height=p.cut_height, flow=p.cut_flow, y=y_end + p.cut_back)
     b.segment(abs(y_end + p.cut_back - p.cut_to) / p.cut_speed, y=p.cut_to)
     b.segment(0.2, flow=0.0, height=p.cut_height + 0.02)
