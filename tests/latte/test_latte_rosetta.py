@@ -24,6 +24,7 @@ def test_defaults_are_the_same_for_every_pattern() -> None:
     p = SurfaceParams()
     assert p.fold_speed == 0.04 and p.float_momentum == 1.0 and p.float_momentum_speed == 0.05
     assert p.float_momentum_lateral == 0.0 and p.seam_conserve is True and p.foam_populations == 6
+    assert p.seam_pressure == 0.04 and p.seam_length == 3e-3
 
 
 def test_the_default_rosetta_has_leaves_not_a_fan() -> None:
@@ -87,17 +88,49 @@ def test_axial_floating_momentum_drops_the_spouts_sideways_velocity() -> None:
 
 
 def test_a_sheet_folds_only_once_it_has_set_so_each_leaf_spans_the_width() -> None:
-    # at 192 x 192 (128 merges the thin seams of the upper leaves)
+    # at 256 x 256 (coarser grids merge the thin seams of the upper leaves)
     from lattebot.latte import pattern_measures as pm
 
     def measure(**kw):
-        res = SurfaceSim(n=192, threads=1, params=SurfaceParams(**kw)).run(rosetta())
+        res = SurfaceSim(n=256, threads=1, params=SurfaceParams(**kw)).run(rosetta())
         return pm.layers(res.foam_fraction(), res.pixel_size), pm.symmetry_iou(res.foam_fraction(), res.pixel_size)
 
     leaves, iou = measure()
-    assert leaves.count >= 6 and leaves.nested >= 3  # measured 6 leaves, 4 nested pairs
-    assert leaves.spans[0] > 0.85 and leaves.spans[-1] < 0.7  # wide at the bottom, shrinking to the top
-    # folding at every reversal (a sheet that never sets): half-leaves alternating left and right
-    halves, iou_halves = measure(foam_set_time=0.0)
-    assert halves.count < leaves.count and halves.nested < leaves.nested  # measured 3 and 0
-    assert iou > iou_halves + 0.03  # measured 0.68 against 0.62 (both short of 0.85)
+    assert leaves.count >= 6 and leaves.nested >= 4  # measured 7 leaves, 6 nested pairs
+    assert leaves.spans[0] > 0.9 and leaves.spans[-1] < 0.6  # wide at the bottom, shrinking to the top
+    assert iou > 0.76  # measured 0.784 (0.85 asked by issue 14: not reached)
+    # the film of the earlier calibration (0.08 m/s) widens every seam, and mirrored, the seams of
+    # one side fall on the leaves of the other
+    _, iou_wide = measure(seam_pressure=0.08)
+    assert iou > iou_wide + 0.04  # measured 0.706
+    # folding at every reversal (a sheet that never sets): no leaves across the width
+    halves, _ = measure(foam_set_time=0.0)
+    assert halves.count < leaves.count - 3  # measured 1
+
+
+def test_a_stroke_that_sweeps_round_reverses_too() -> None:
+    """A floating stroke along +x that turns back along -x through a half circle at speed
+    (never slowing below ``fold_speed``) folds its sheet once, as a stroke that stops and
+    reverses does; the same path carried on along +x does not fold."""
+    import math
+
+    def path(turn: bool):
+        b = _Builder()
+        b.state.update(x=-0.02, y=0.0, height=0.006, flow=0.0)
+        b.segment(0.1, flow=15.0)
+        b.segment(0.4, x=0.01)
+        r = 0.004
+        if turn:
+            b.segment(0.15, y=2 * r, path=lambda s: (r * np.sin(math.pi * s), r * (1 - np.cos(math.pi * s)) - 2 * r * s))
+            b.segment(0.4, x=-0.02)
+        else:
+            b.segment(0.55, x=0.0375)
+        b.segment(0.1, flow=0.0)
+        return b.program()
+
+    folds = {}
+    for turn in (False, True):
+        sim = SurfaceSim(n=64, threads=1)
+        sim.run(path(turn))
+        folds[turn] = sim.folds
+    assert folds == {False: 0, True: 1}
