@@ -194,8 +194,8 @@ class SurfaceSim(SurfaceGrid):
         self._multi = False  # whether more than one population has been poured
         self._paused = 0.0  # s since floating milk last arrived
         self._pop_age = 0.0  # s of floating pour into the current population
-        self._stroke: tuple[float, float] | None = None  # landing point's direction of travel
-        self._set_out = (0.0, 0.0)  # the direction its current stroke set out in
+        self._runs: list[tuple[float, tuple[float, float]]] = []  # (t, direction) of the landing point at speed
+        self._reversed_at = -1.0  # s: when it last reversed
         self.folds = 0  # new populations started (pauses and stroke reversals)
 
     @property
@@ -345,9 +345,10 @@ class SurfaceSim(SurfaceGrid):
             d = sc.dive[k]
             float_vol = q * (1.0 - d) * p.floating_fraction * dt * ML
             if gs > 0 and float_vol > 0:
-                self._fc[self._pop, si, sj] += g * (float_vol / (gs * hx * hy))
+                pop = self._pop
+                self._fc[pop, si, sj] += g * (float_vol / (gs * hx * hy))
                 self._has_foam = True
-                self._active[self._pop] = True
+                self._active[pop] = True
             if d > 0 and gs > 0 and self._has_foam:
                 # a plunging jet entrains the surface under its footprint (foam goes under)
                 take = g * (p.entrainment * d * q * dt * ML / (gs * hx * hy))
@@ -407,29 +408,26 @@ class SurfaceSim(SurfaceGrid):
                 vx, vy = float(sc.land_vx[k]), float(sc.land_vy[k])
                 speed = math.hypot(vx, vy)
                 if speed >= p.fold_speed:
-                    # a reversal: the landing point now runs against the way it last ran (it
-                    # turned through a halt), or more than 90 deg from the way its stroke set
-                    # out (it swept round: a hand drawing back at the stroke's end)
+                    # a reversal: the landing point runs more than 90 deg away from where it ran
+                    # fold_turn_time ago (the last direction it ran at speed before then), whether
+                    # it turned through a halt or swept round (a hand drawing back at the end)
                     d = (vx / speed, vy / speed)
-                    if self._stroke is not None and (
-                            d[0] * self._stroke[0] + d[1] * self._stroke[1] < 0.0
-                            or d[0] * self._set_out[0] + d[1] * self._set_out[1] < 0.0):
-                        if self._pop_age >= p.foam_set_time:
-                            new = True
-                        self._set_out = d
-                    elif self._stroke is None:
-                        self._set_out = d
-                    self._stroke = d
+                    hist = self._runs
+                    while len(hist) > 1 and hist[1][0] <= self.t - p.fold_turn_time:
+                        hist.pop(0)
+                    ref = hist[0][1] if hist and hist[0][0] <= self.t - p.fold_turn_time else None
+                    if (ref is not None and d[0] * ref[0] + d[1] * ref[1] < 0.0
+                            and self.t - self._reversed_at >= p.fold_turn_time):
+                        self._reversed_at = self.t
+                        new = new or self._pop_age >= p.foam_set_time
+                    hist.append((self.t, d))
             if new and self._has_foam and self._fc[self._pop].sum() * hx * hy / ML >= p.raft_min_ml:
-                self._pop = (self._pop + 1) % (self._fc.shape[0] - 1)
-                self.folds += 1
-                self._multi = self._fc.shape[0] > 2
-                self._pop_age = 0.0
+                self._open_population()
             self._paused = 0.0
             self._pop_age += dt
         else:
             self._paused += dt
-            self._stroke = None
+            self._runs = []
         # milk fraction: relax toward the bulk, backward semi-Lagrangian, diffuse (coarse grid)
         milk = self.milk + dt * p.surface_renewal * (self.bulk_milk - self.milk)
         milk[~self._disc_c] = self.bulk_milk
@@ -439,6 +437,13 @@ class SurfaceSim(SurfaceGrid):
         hxc = 2.0 * hx
         _kernels.smooth(out1[0], self._disc_c, min(dt * p.milk_diffusivity / hxc**2, 0.2), self.milk)
         np.clip(self.milk, 0.0, 1.0, out=self.milk)
+
+    def _open_population(self) -> None:
+        """Start the next foam population (cycling): later foam is kept apart from the earlier."""
+        self._pop = (self._pop + 1) % (self._fc.shape[0] - 1)
+        self.folds += 1
+        self._multi = self._fc.shape[0] > 2
+        self._pop_age = 0.0
 
     def milk_fine(self) -> np.ndarray:
         """The milk fraction interpolated onto the fine grid."""

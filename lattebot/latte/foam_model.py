@@ -71,10 +71,13 @@ class SurfaceParams:
     #: direction (turns by more than 90 deg) folds its foam sheet: the foam laid before the
     #: reversal starts a new population (0 disables)
     fold_speed: float = 0.04
+    #: s: a landing point that runs more than 90 deg away from where it ran this long ago has
+    #: reversed (through a halt, or sweeping round); two reversals are at least this far apart
+    fold_turn_time: float = 0.1
     seam_length: float = 3e-3  #: m: reach of the coffee film between foams of different pours
     #: m/s: speed at which that film pushes the two foams apart (0.08 before: wider seams,
-    #: the rosetta's mirrored seams then fall on the other side's leaves, IoU 0.71 -> 0.79)
-    seam_pressure: float = 0.04
+    #: and the rosetta's mirrored seams fall on the other side's leaves)
+    seam_pressure: float = 0.035
     visible_thickness: float = 1.0e-3  #: m: foam thinner than this is translucent
     #: m: floating foam arriving at Q_f (m^3/s) makes Q_f / foam_source_depth of surface per s
     foam_source_depth: float = 0.03

@@ -250,7 +250,7 @@ class RosettaParams:
     #: share of each side-to-side stroke, centred on its reversal, over which the hand steps
     #: back (1: steadily all the time; smaller: the strokes run across at one distance and the
     #: hand draws back at their ends)
-    step_share: float = 1.0
+    step_share: float = 0.3
 
 
 def rosetta(params: RosettaParams = RosettaParams(), cup: Cup | None = None) -> PourProgram:
