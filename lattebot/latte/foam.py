@@ -89,7 +89,9 @@ Physics (each term, with its source or assumption)
    chosen so seams are 1-2 mm wide.
 8. *Rosetta terms* (on by default, the same for every pattern; assumptions, not
    calibrated on measurements): (a) ``fold_speed``: a floating pour whose landing point,
-   moving faster than it, reverses direction folds its foam sheet and starts a new
+   moving faster than it, reverses direction (runs more than 90 deg away from the way it
+   ran ``fold_turn_time`` before: through a halt, or sweeping round as a hand that draws
+   back at a stroke's end does) folds its foam sheet and starts a new
    population (a wiggle's reversals; a standing blob never folds), but only a sheet that
    has been fed for ``foam_set_time`` (the time foam takes to set, as for a pause): a sheet
    younger than that is still fluid and the reversal only lays more of it (at a 3 Hz
@@ -103,7 +105,7 @@ Physics (each term, with its source or assumption)
    every earlier stroke into a crescent convex toward the far side; (c) ``seam_conserve``
    removes the cover-weighted mean of the populations' film repulsion so the film only
    moves them relative to each other (the raft does not inflate).  With 6 populations
-   and a 3 mm, 8 cm/s film these give the rosetta's stacked leaves; see
+   and a 3 mm, 3.5 cm/s film these give the rosetta's stacked leaves; see
    docs/latte-physics.md.
 """
 
