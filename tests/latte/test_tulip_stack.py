@@ -6,7 +6,8 @@ from lattebot.latte import pattern_measures as pm
 from lattebot.latte.foam import SurfaceParams, SurfaceSim
 from lattebot.latte.patterns import tulip
 
-N = 128
+#: 192: at 128 x 128 the 3.5 cm/s film's thin seams merge two blobs (2 layers; 4 at 192 and 256)
+N = 192
 
 
 def test_tulip_is_nested_blobs_with_seams_and_mirror_symmetric() -> None:
