@@ -23,9 +23,9 @@ OK, NOT_RIGID, NOT_CONVERGED, JUMP, OUTSIDE_LIMITS, BAD_SEED = 0, 1, 2, 3, 4, 5
 
 
 @numba.njit(**_JIT)
-def _dls(arm, T, q, max_iter, max_step, J, R, p, A, e, y):  # type: ignore[no-untyped-def]
-    """Damped least squares on the flange pose from q (changed in place, clamped to the limits).
-    Returns (max abs error, iterations)."""
+def _dls(arm, T, q, max_iter, max_step, J, R, p, A, e, y, tol):  # type: ignore[no-untyped-def]
+    """Damped least squares on the flange pose from q (changed in place, clamped to the limits), until
+    the max abs error is below ``tol``. Returns (max abs error, iterations)."""
     H, O, FR, Fp = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm)
     lower, upper = arm_lower(arm), arm_upper(arm)
     err = 1e300
@@ -39,7 +39,7 @@ def _dls(arm, T, q, max_iter, max_step, J, R, p, A, e, y):  # type: ignore[no-un
         err = 0.0
         for i in range(6):
             err = max(err, abs(e[i]))
-        if err < 1e-12 or it == max_iter:
+        if err < tol or it == max_iter:
             break
         lam2 = min(1e-2, err * err)
         for a in range(6):
@@ -122,7 +122,7 @@ def nearest(arm, T, Tf, q_seed, psi, hold, max_iter, max_step, max_jump, tol, q)
         p = np.empty(3)
         e = np.empty(7)
         y = np.empty(6)
-        err, iters = _dls(arm, Tf, q, max_iter, max_step, J, R, p, ws[0], e, y)
+        err, iters = _dls(arm, Tf, q, max_iter, max_step, J, R, p, ws[0], e, y, 1e-12)
         if not err < tol and math.isfinite(psi):
             # Near a singularity damped least squares can stall; holding the seed's arm angle gives
             # Newton a well-posed square system instead.

@@ -32,6 +32,7 @@ import numpy as np
 
 from lattebot.robot import _chain
 from lattebot.robot import _vec as v3
+from lattebot.robot._local import _dls
 from lattebot.robot._pack import arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0
 
 _JIT = dict(cache=True, error_model="numpy")
@@ -118,6 +119,17 @@ def _tangent(A, row6, ws, t):  # type: ignore[no-untyped-def]
     return _chain.solve7(B, F, t)
 
 
+@numba.njit(**_JIT, inline="always")
+def _normalize(src, dst):  # type: ignore[no-untyped-def]
+    """dst = src / |src| for (7,) vectors (src and dst may be the same array)."""
+    nt = 0.0
+    for i in range(7):
+        nt += src[i] * src[i]
+    nt = math.sqrt(nt)
+    for i in range(7):
+        dst[i] = src[i] / nt
+
+
 @numba.njit(**_JIT)
 def workspace():  # type: ignore[no-untyped-def]
     """A, F, dq (Newton), zs, os (the chain), B (a copy for factoring), x (7,), and a count of the
@@ -144,12 +156,7 @@ def _arc(arm, Tf, psis, q, k, d, orient, ws, out_q):  # type: ignore[no-untyped-
     _aug(arm, Tf, psi_k, qa, F, A, zs, os)
     if not _tangent(A, orient, ws, t):
         return 0
-    nt = 0.0
-    for i in range(7):
-        nt += t[i] * t[i]
-    nt = math.sqrt(nt)
-    for i in range(7):
-        t[i] /= nt
+    _normalize(t, t)
     ra = 0.0  # d * (psi - psi_k) at qa
     h = ARC_H0
     for _ in range(ARC_STEPS):
@@ -212,12 +219,8 @@ def _arc(arm, Tf, psis, q, k, d, orient, ws, out_q):  # type: ignore[no-untyped-
         # next tangent: [J(qc); t] t' = e_7 (rows 0-5 of A are J at qc: no solve followed the last evaluation)
         if not _tangent(A, t, ws, x):
             return 0
-        nt = 0.0
+        _normalize(x, t)
         for i in range(7):
-            nt += x[i] * x[i]
-        nt = math.sqrt(nt)
-        for i in range(7):
-            t[i] = x[i] / nt
             qa[i] = qc[i]
         ra = rc
         if it <= 2:
@@ -526,48 +529,6 @@ def assemble(arm, rq, rk, rseg, rseq, n):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def _dls_rough(arm, T, q, max_iter, J, R, p, A, e, y):  # type: ignore[no-untyped-def]
-    """Damped least squares on the flange pose from q (in place), as ``_local._dls`` but only to 1e-6 (Newton
-    at the arm angle polishes it). (Giving up on starts still 0.05 off after half the iterations lost 3 % of
-    the samples on one arm: not kept.)
-    Returns the max abs error."""
-    H, O, FR, Fp = arm_H(arm), arm_O(arm), arm_FR(arm), arm_Fp(arm)
-    lower, upper = arm_lower(arm), arm_upper(arm)
-    err = 1e300
-    for it in range(max_iter + 1):
-        _chain.fk_jac(H, O, FR, Fp, q, R, p, J)
-        w = _chain.rot_log(v3.mm(v3.mat(T), v3.tr(v3.mat(R))))
-        for i in range(3):
-            e[i] = T[i, 3] - p[i]
-            e[3 + i] = w[i]
-        err = 0.0
-        for i in range(6):
-            err = max(err, abs(e[i]))
-        if err < 1e-6 or it == max_iter:
-            break
-        lam2 = min(1e-2, err * err)
-        for a in range(6):
-            for b in range(6):
-                acc = 0.0
-                for k in range(7):
-                    acc += J[a, k] * J[b, k]
-                A[a, b] = acc + (lam2 if a == b else 0.0)
-        if not _chain.solve_n(A, e, y, 6):
-            break
-        n = 0.0
-        for k in range(7):
-            acc = 0.0
-            for a in range(6):
-                acc += J[a, k] * y[a]
-            e[k] = acc
-            n = max(n, abs(acc))
-        f = 1.0 if n <= 0.6 else 0.6 / n
-        for k in range(7):
-            q[k] = min(upper[k], max(lower[k], q[k] + f * e[k]))
-    return err
-
-
-@numba.njit(**_JIT)
 def probe(arm, free, Tf, psis, starts, iters, margin):  # type: ignore[no-untyped-def]
     """Seeds for the walk without a complete solve: damped least squares on the pose alone from each
     of starts (S, 7) (clamped to the limits), then Newton at the nearest sampled arm angle. Returns
@@ -586,7 +547,9 @@ def probe(arm, free, Tf, psis, starts, iters, margin):  # type: ignore[no-untype
     m = 0
     for s in range(starts.shape[0]):
         q = starts[s].copy()
-        err = _dls_rough(free, Tf, q, iters, J, R, p, ws[0], e, y)
+        # only to 1e-6: Newton at the arm angle polishes it (giving up on starts still 0.05 off after
+        # half the iterations lost 3 % of the samples on one arm: not kept)
+        err = _dls(free, Tf, q, iters, 0.6, J, R, p, ws[0], e, y, 1e-6)[0]
         if not err < 1e-6:
             continue
         _aug(arm, Tf, 0.0, q, ws[1], ws[0], ws[3], ws[4])
