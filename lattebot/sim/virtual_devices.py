@@ -124,9 +124,9 @@ class EspressoIO:
 class WorldPour:
     """Milk moves whenever the pitcher is tilted past ``TILT_DEG``; the executed pour is recorded
     from the first such tilt until the tilt has stayed below it for ``END_S`` s (one recorded pour
-    per job; milk a later tip pours is counted in ``after_ml`` and the totals, not recorded). The vessels' masses follow every
-    ``MASS_EVERY`` cycles; ``record`` holds the executed pour per cycle, contiguous (as
-    :class:`lattebot.sim.milk_transfer.PourPlant` records it)."""
+    per job; milk a later tip pours is counted in ``after_ml`` and the totals, not recorded). The
+    vessels' masses follow every ``MASS_EVERY`` cycles; ``record`` holds the executed pour per cycle,
+    contiguous (as :class:`lattebot.sim.milk_transfer.PourPlant` records it)."""
 
     TILT_DEG, MASS_EVERY, END_S = 20.0, 5, 2.0
     FIELDS = ("t", "x", "y", "height", "flow", "cup_tilt", "cup_in_hand", "pitcher_in_hand")
@@ -149,7 +149,6 @@ class WorldPour:
         self.finished = False
         #: Milk (ml) that left the pitcher after the recorded pour ended (a later tip).
         self.after_ml = 0.0
-        self._last_vol = 0.0
 
     def cycle(self, t: float) -> None:
         d = self.cell.data
@@ -157,8 +156,7 @@ class WorldPour:
         tilt = math.degrees(math.acos(float(np.clip(Rp[2, 2], -1, 1))))
         if self.finished:  # after the pour, a tipped pitcher still pours (onto the table, most likely)
             if tilt >= self.TILT_DEG:
-                self._transfer(Rp)
-                self.after_ml += self._last_vol
+                self.after_ml += self._transfer(Rp)[1]
                 if self.k % self.MASS_EVERY == 0:
                     self._masses()
             return
@@ -178,7 +176,7 @@ class WorldPour:
             self.level0 = float(self.cup.level_at(self.cup_ml))
             self.record = {f: [] for f in self.FIELDS}
             self.t0 = t
-        s = self._transfer(Rp)
+        s, _ = self._transfer(Rp)
         if self.k % self.MASS_EVERY == 0:
             self._masses()
         for f, v in zip(self.FIELDS, (t - self.t0, s.x, s.y, s.height, s.flow, s.cup_tilt, s.cup_in_hand,
@@ -186,7 +184,7 @@ class WorldPour:
             self.record[f].append(v)
 
     def _transfer(self, Rp: np.ndarray):  # type: ignore[no-untyped-def]
-        """One cycle's milk moved (into the cup or onto the table); the sample."""
+        """One cycle's milk moved (into the cup or onto the table): the sample and the volume (ml)."""
         d = self.cell.data
         R_tcp = [d.site_xmat[s].reshape(3, 3) for s in self._tcp]
         s, vol, into = transfer_step(self.pitcher, self.cup, Rp, d.xpos[self._bid["pitcher"]],
@@ -197,9 +195,8 @@ class WorldPour:
         else:
             self.spilled_ml += vol
         self.milk_ml -= vol
-        self._last_vol = vol
         self.k += 1
-        return s
+        return s, vol
 
     def _masses(self) -> None:
         self.cell.set_liquid("pitcher", max(self.milk_ml, 0.0), MILK_DENSITY)

@@ -33,8 +33,7 @@ from lattebot.task.flow_control import (FlowController, PourWeigher, ThreeStageL
 from lattebot.task.pour_plan import (LEAD_IN_S, LEFT_IN_PITCHER_ML, PLAN_RATE, PourPlan, PourStation, plan_pour,
                                      robot_program, spout_direction)
 from lattebot.task.skills import (GRAVITY, PLANNING_LIMITS, PREFERRED_PSI, BrewState, StepFailed, event, force_world,
-                                  milk_spill,
-                                  held_sides, hold_capsule, ik_near, joint_move, tcp_pose)
+                                  held_sides, hold_capsule, ik_near, joint_move, milk_spill, tcp_pose)
 from lattebot.task.scenario import Scenario
 from lattebot.task.steps import MILK_DENSITY
 from lattebot.task.world import World
@@ -65,11 +64,11 @@ POUR_MARGIN_WEIGHT = 0.1
 #: How the pitcher leaves the cup after the pour: first backed away along the pour direction and
 #: raised, tilted back by (m, m, deg), then stood upright further out and higher (m, m).
 BACK_AWAY = (0.08, 0.04, 25.0)
+STAND_UPRIGHT = (0.12, 0.06)
 #: A pour must weigh within this share of its plan (low, high): less, and the milk went elsewhere
 #: (tipped out on the way, or it stayed in a pitcher that turned in the gripper); more, and the
 #: flow control lost the pour (over a lossy link: the cup brims and the lip dips into the milk).
 POUR_WEIGHED_RANGE = (0.8, 1.25)
-STAND_UPRIGHT = (0.12, 0.06)
 #: Finger targets (m) while both grippers squeeze through the pour.
 SQUEEZE = np.array([-0.02, -0.02])
 
@@ -251,19 +250,19 @@ def pour_start(cell: Cell, world: World, st: BrewState, plan: PourPlan) -> PourS
     coarse, fine = vessels_along(POUR_COARSE_PROPS_STRIDE), vessels_along(POUR_FINE_PROPS_STRIDE)
     q_now = cell.measured_q()
 
-    def tips_on_the_way(ql: np.ndarray, qr: np.ndarray) -> str | None:
-        # The joint move to the pour start (the pitcher's, after the cup's) must keep the milk in: a
-        # wrist turning through a steep tilt between two near-upright ends would pour it out.
-        q_from = np.concatenate([ql, q_now[7:]])
-        move = move_to_config(q_from, np.concatenate([ql, qr]), PLANNING_LIMITS, st.scenario.speed)
+    def tips_on_the_way(qr: np.ndarray) -> str | None:
+        # The pitcher's joint move to the pour start (the cup's comes first and the left arm stands
+        # meanwhile, so it does not change this one) must keep the milk in: a wrist turning through a
+        # steep tilt between two near-upright ends would pour it out.
+        move = move_to_config(q_now, np.concatenate([q_now[:7], qr]), PLANNING_LIMITS, st.scenario.speed)
         return milk_spill(world, st, move.q)
 
     # First the pairs whose direct move there keeps the milk in; the others need the joint planner
     # to detour on the way (it refuses a path that tips the milk out), so they come last.
-    pairs = [(left, right) for left in options["left"] for right in options["right"]]
-    tips = [tips_on_the_way(left[1], right[1]) for left, right in pairs]
+    tips = [tips_on_the_way(right[1]) for right in options["right"]]
     why.extend(f"bringing the pitcher to the cup: {t}" for t in tips if t is not None)
-    ordered = [p for p, t in zip(pairs, tips) if t is None] + [p for p, t in zip(pairs, tips) if t is not None]
+    pairs = [(left, right, tip) for left in options["left"] for right, tip in zip(options["right"], tips)]
+    ordered = [(l, r) for l, r, t in pairs if t is None] + [(l, r) for l, r, t in pairs if t is not None]
     for (_, ql, psil, qal), (_, qr, psir, qar) in ordered:
         both = np.hstack([qal, qar])[::POUR_SEARCH_STRIDE]
         hits = st.pour_cm.check(both)

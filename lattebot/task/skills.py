@@ -254,7 +254,6 @@ def joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what
                                              cell.gripper_command(), clear_and_milk_in, wide)
     except PlanningError as exc:
         raise StepFailed(f"cannot plan {what}: {exc}") from None
-    check_milk_stays_in(world, st, plan.trajectory.q, what)
     if plan.detour == "raised":
         event(cell, st, "detour", f"{what}: {plan.avoided}; went through a raised via point")
     elif plan.detour == "wide":
