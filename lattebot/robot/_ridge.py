@@ -15,7 +15,7 @@ import numpy as np
 from lattebot.robot import _vec as v3
 from lattebot.robot._pack import (arm_H, arm_O, grid_w6, pose_e_ce, pose_n_sew, pose_o7, pose_R07, shoulder_node,
                                   wrist_node)
-from lattebot.robot._point import _node, point
+from lattebot.robot._point import _node as _node_inlined, point
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -29,8 +29,12 @@ RIDGE_TOL = 1e-2
 #: Refinements of a vertex root's (q2, q6) (_ridge_q6).
 RIDGE_ROUNDS = 2
 
+# The ridge search runs a few dozen nodes per pose: a called (not inlined) node keeps its speed and
+# cuts the first solve's compile by about a minute (each inlined copy of the node compiles anew).
+_node = numba.njit(**_JIT)(_node_inlined.py_func)
 
-@numba.njit(**_JIT, inline="always")
+
+@numba.njit(**_JIT)
 def _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-untyped-def]
     """The alignment residual at (q2 = x, grid row j) on SP4 branch b; -inf beyond SP4's fold."""
     R2, X13 = shoulder_node(H, O, x)
@@ -39,7 +43,7 @@ def _ridge_align(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-unty
     return -math.inf if fold else r1
 
 
-@numba.njit(**_JIT, inline="always")
+@numba.njit(**_JIT)
 def _ridge_reach(H, O, z7, o7, n_sew, e_ce, W, j, b, x):  # type: ignore[no-untyped-def]
     """The reach residual at (q2 = x, grid row j) on SP4 branch b; NaN beyond SP4's fold."""
     R2, X13 = shoulder_node(H, O, x)
