@@ -15,7 +15,7 @@ far the cup sits from where the grip should hold it (the fingers hold by frictio
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -149,13 +149,22 @@ def _trimmed_circle(xy: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarra
 class HeldCupDetection:
     """Where a held cup's rim centre is in the frame the cup should be in (m, its x and y; the cup
     body frame of the expected pose), the fitted rim radius (m), rim pixels used, RMS residual (m),
-    and how far (m) the rim is above where the grip should hold it (negative: slid down)."""
+    and how far (m) the rim is above where the grip should hold it (negative: slid down); ``slope``:
+    the rim plane's slope (dz/dx, dz/dy, that frame; zeros when too little of it is seen): the cup has
+    turned in the fingers as well, so its axis, and the milk's surface centre under the rim, lean by
+    it (a 0.8 deg turn puts the surface centre 0.7 mm further off than the rim's centre)."""
 
     offset: np.ndarray
     radius: float
     pixels: int
     residual: float
     rim_height_error: float = 0.0
+    slope: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+    def axis_offset(self, below_rim: float) -> np.ndarray:
+        """Where the cup's axis is (m, x and y of the expected frame) ``below_rim`` m under the rim's
+        centre: the axis is normal to the rim's plane, so it leans by ``-slope``."""
+        return self.offset + self.slope * below_rim
 
 
 def locate_held_cup(image: RGBD, expected: np.ndarray, g: CupGeometry = _CUP) -> HeldCupDetection:
@@ -179,7 +188,35 @@ def locate_held_cup(image: RGBD, expected: np.ndarray, g: CupGeometry = _CUP) ->
     c, radius, res, xy = _trimmed_circle(local[rim, :2])
     if abs(radius - g.rim_outer_radius + 0.0015) > 0.005:
         raise NotFoundError(f"the held cup's rim fits a {radius * 1e3:.1f} mm circle, not the cup's")
-    return HeldCupDetection(c, radius, int(len(xy)), res, rim_z - g.height)
+    return HeldCupDetection(c, radius, int(len(xy)), res, rim_z - g.height, rim_slope(local[rim], c))
+
+
+#: The rim's crest is taken in this many sectors around its centre, at this percentile of height
+#: in each, and a slope is fitted when at least RIM_SLOPE_MIN_SECTORS sectors hold
+#: RIM_SLOPE_MIN_PIXELS pixels.
+RIM_SLOPE_SECTORS = 36
+RIM_SLOPE_PERCENTILE = 90.0
+RIM_SLOPE_MIN_SECTORS = 24
+RIM_SLOPE_MIN_PIXELS = 6
+
+
+def rim_slope(points: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """The slope (dz/dx, dz/dy) of the plane through a rim's crest: ``points`` (n, 3) of the rim band
+    around ``centre`` (x, y), any frame (m). Per sector the crest is a high percentile of the heights
+    (a plane through all the band's pixels leans toward the wall pixels inside and outside the rim,
+    which the camera sees unevenly). Zeros when too few sectors are seen."""
+    ang = np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0])
+    sector = np.minimum(((ang + np.pi) / (2 * np.pi) * RIM_SLOPE_SECTORS).astype(int), RIM_SLOPE_SECTORS - 1)
+    rows = []
+    for k in range(RIM_SLOPE_SECTORS):
+        p = points[sector == k]
+        if len(p) >= RIM_SLOPE_MIN_PIXELS:
+            rows.append((*p[:, :2].mean(axis=0), np.percentile(p[:, 2], RIM_SLOPE_PERCENTILE)))
+    if len(rows) < RIM_SLOPE_MIN_SECTORS:
+        return np.zeros(2)
+    r = np.array(rows)
+    sol, *_ = np.linalg.lstsq(np.column_stack([r[:, 0], r[:, 1], np.ones(len(r))]), r[:, 2], rcond=None)
+    return sol[:2]
 
 
 def locate_cup_in(image: RGBD, g: CupGeometry = _CUP) -> CupDetection:

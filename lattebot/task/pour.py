@@ -165,7 +165,7 @@ def pour(cell: Cell, world: World, st: BrewState) -> Poured:
     q = cell.measured_q()
     q[:7] = start.q[:7]
     joint_move(cell, world, st, q, "holding the cup out for the pour")
-    cup_shift = _cup_in_hand_shift(cell, world, st)
+    cup_shift = _cup_in_hand_shift(cell, world, st, float(plan.level[0]))
     st.cm.hold("left", None)  # from here the pour model keeps the pitcher clear of the cup
     joint_move(cell, world, st, start.q, "bringing the pitcher to the cup")
     executed = run_pour(cell, world, st, plan, start, cup_shift)
@@ -312,10 +312,13 @@ def _pour_trajectories(world: World, plan: PourPlan, ql: np.ndarray, psil: float
     return out[0], out[1]
 
 
-def _cup_in_hand_shift(cell: Cell, world: World, st: BrewState) -> np.ndarray:
-    """Where the held cup is against where its grip should hold it (m, table frame), as the overhead
-    camera sees its rim: the cup slides in the fingers when the wrist turns it, and the pitcher's
-    path follows it. Zero (with a warning) when the rim is not in view."""
+def _cup_in_hand_shift(cell: Cell, world: World, st: BrewState, level: float) -> np.ndarray:
+    """Where the held cup's milk surface centre is against where its grip should hold it (m, table
+    frame), as the overhead camera sees its rim: the cup slides and turns in the fingers when the wrist
+    turns it, and the pitcher's path follows it. ``level`` (m above the cup body's bottom): the milk's
+    surface at the pour's start, the pour frame's origin, which the cup's axis puts under the rim's
+    centre leaning by the rim's slope (a 0.8 deg turn: 0.7 mm). Zero (with a warning) when the rim is
+    not in view."""
     from lattebot.robot.frames import BODY_ABOVE_TABLE as BODY_Z
 
     T_tcp = tcp_pose(cell, "left")
@@ -326,10 +329,16 @@ def _cup_in_hand_shift(cell: Cell, world: World, st: BrewState) -> np.ndarray:
     except perception.NotFoundError as exc:
         event(cell, st, "warning", f"the camera cannot check the cup in the hand ({exc}); pouring on the plan")
         return np.zeros(3)
-    shift = expected[:3, :3] @ np.array([det.offset[0], det.offset[1], 0.0])
+    # The rim's centre is 50 mm above the surface's: the cup's lean in the fingers, which the rim's
+    # slope shows, moves the surface centre off the rim's (without it the robot's heart and tulip
+    # landed 0.8 mm to the side of their cups' axes).
+    surface = det.axis_offset(world.cup_geometry.height - level)
+    shift = expected[:3, :3] @ np.array([surface[0], surface[1], 0.0])
     if np.linalg.norm(shift) > HELD_CUP_SHIFT_MIN:
-        event(cell, st, "correction", f"the cup sits {np.linalg.norm(shift) * 1e3:.1f} mm off in the hand "
-                                      f"(camera; its rim {det.rim_height_error * 1e3:+.1f} mm in height); "
+        lean = math.degrees(math.atan(float(np.hypot(*det.slope))))
+        event(cell, st, "correction", f"the cup sits {np.linalg.norm(shift) * 1e3:.1f} mm off in the hand at its "
+                                      f"milk's surface (camera: its rim {np.hypot(*det.offset) * 1e3:.1f} mm off, "
+                                      f"{det.rim_height_error * 1e3:+.1f} mm in height, leaning {lean:.1f} deg); "
                                       "the pitcher's path follows it")
         return shift
     return np.zeros(3)

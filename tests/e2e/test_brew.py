@@ -89,6 +89,10 @@ def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point_and_notch(def
     blob = analysis.main_blob(white)
     x = (np.arange(white.shape[1]) + 0.5 - white.shape[1] / 2) * meta["pixel_size_mm"] / 1000
     assert abs(float((blob.sum(axis=0) * x).sum() / blob.sum())) < 0.0025
+    # ... on the pour axis itself: the camera's rim slope gives the cup's lean in the fingers, which puts
+    # the milk's surface centre 0.7 mm further off than the rim's (mirror IoU about x = 0 measured 0.995;
+    # 0.91 when the pitcher followed the rim's centre)
+    assert pattern_measures.symmetry_iou(np.load(out / "foam.npy"), meta["pixel_size_mm"] / 1000) > 0.97
     assert any(e["kind"] == "correction" and "in the hand" in e["detail"] for e in rep["events"])
     assert meta["white_fraction"] > 0.15
 

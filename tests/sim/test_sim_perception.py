@@ -98,6 +98,35 @@ def test_a_held_tilted_cup_is_found_where_it_sits_against_its_expected_pose(cell
     cell.reset()
 
 
+# turned in the fingers about the expected frame's x or y through the cup's bottom, as well as slid
+# (a brew's cup: 0.5-0.8 deg, which put the milk's surface centre 0.5-0.7 mm further off than the rim's)
+@pytest.mark.parametrize("turn", [((0.0, 1.0, 0.0), 0.8), ((1.0, 0.0, 0.0), -1.0), ((1.0, 1.0, 0.0), 1.5)])
+def test_a_held_cup_turned_in_the_fingers_shows_its_lean_in_the_rims_slope(cell, turn):
+    from lattebot.robot.geometry import rot, transform
+
+    cell.reset()
+    expected = transform(rot(np.array([1.0, 0.0, 0.0]), np.deg2rad(12.0)) @ rot(np.array([0.0, 0.0, 1.0]), np.pi),
+                         np.array([0.40, 0.05, 0.09]))
+    axis, deg = turn
+    R = rot(np.array(axis) / np.linalg.norm(axis), np.deg2rad(deg))
+    offset = np.array([-0.004, 0.001, -0.0015])
+    _hold_cup_at(cell, expected @ transform(R, offset))
+    det = perception.locate_held_cup(cell, expected)
+    g = cell.config.cup_geometry
+    # the rim's plane is normal to the cup's axis: slope = -(axis x, axis y) / axis z
+    assert np.allclose(det.slope, -R[:2, 2] / R[2, 2], atol=0.003)
+    # the milk's surface centre 13 mm above the cup's bottom (the shot), where the pour frame starts
+    level = 0.013
+    surface, rim = offset + R[:, 2] * level, offset + R[:, 2] * g.height
+    # the lean's share: from the rim's centre down the axis to the surface's (0.7-1.4 mm here)
+    lean = det.axis_offset(g.height - level) - det.offset
+    assert np.hypot(*(lean - (surface - rim)[:2])) < 0.00015
+    assert np.hypot(*(surface - rim)[:2]) > 0.0007
+    # with the camera's own error on the rim's centre (0.1-0.4 mm here)
+    assert np.hypot(*(det.axis_offset(g.height - level) - surface[:2])) < 0.0006
+    cell.reset()
+
+
 def test_a_held_cup_out_of_view_is_an_error(cell):
     from lattebot.robot.geometry import transform
 
