@@ -9,7 +9,9 @@ Closed on the weighed mass against the pour model (:class:`lattebot.latte.pitche
 - :class:`FlowController` estimates how far the pitcher has turned in its friction grip (deg, about
   the jaws' axis) by comparing the weighed flow *rate* with the model's flow for the commanded tilt,
   and corrects for the milk actually left (less milk needs more tilt for the same flow and starts
-  pouring later). Rates, not totals, are compared: milk poured before the estimate converged is not
+  pouring later): the model's own count of what it poured, pulled toward the weighing over
+  MILK_BLEND_S (the wrist misreads by a few ml while the pitcher lifts and tilts quickly, and a thin
+  stream late in the pour changes by 0.5 ml/s per ml of milk: a heart's cut ran 12-18 % above plan). Rates, not totals, are compared: milk poured before the estimate converged is not
   won back by distorting the pattern that follows.
 
 All times in seconds, angles in degrees, volumes in ml, accelerations in m/s^2 (table frame, z up).
@@ -43,6 +45,10 @@ FLOW_ADAPT_STEADY_ML_S = 2.0
 FLOW_CORRECTION_MAX_DEG = 10.0
 #: The milk correction is recomputed every this many samples (the milk changes slowly).
 MILK_UPDATE_EVERY = 5
+#: Time constant (s) over which the milk left is pulled from the pour model's own count toward the
+#: weighing: the wrist reads the poured milk to within 3-5 ml while the pitcher tilts and moves quickly
+#: (a heart's lift and cut), and near the end of a pour the flow changes by 0.5 ml/s per ml of milk.
+MILK_BLEND_S = 1.0
 
 
 def turn_about(point: np.ndarray, angle_deg: float) -> np.ndarray:
@@ -132,6 +138,9 @@ class FlowController:
         # weighing is, so that the two are compared with the same lag.
         self.predicted = 0.0
         self._predicted_filt = 0.0
+        # The weighing less the model's count (ml), low-passed over MILK_BLEND_S.
+        self._milk_offset: float | None = None
+        self._blend = 1.0 / (MILK_BLEND_S * rate)
         self._weighed_hist: list[float] = []
         self._predicted_hist: list[float] = []
         self._sag_s = ThreeStageLowPass(rate)
@@ -178,4 +187,9 @@ class FlowController:
         flow_pred = self.pitcher.flow(tilt_cmd + self.sag, self.milk_est) if self.milk_est > 0 else 0.0
         self.predicted += flow_pred * self.dt
         if tared:
-            self.milk_est = self.plan.milk_start_ml - weighed - WEIGH_FILTER_S * flow_pred
+            # The weighing (its filter's lag, flow x time constant, added back) against the model's
+            # count of what it poured; their difference moves slowly, the weighing's errors do not.
+            diff = weighed + WEIGH_FILTER_S * flow_pred - self.predicted
+            self._milk_offset = diff if self._milk_offset is None else self._milk_offset + self._blend * (
+                diff - self._milk_offset)
+            self.milk_est = self.plan.milk_start_ml - self.predicted - self._milk_offset

@@ -36,9 +36,10 @@ def heart_plan():
     return plan_pour(robot_program("heart"), 260.0, espresso_ml=32.0)
 
 
-def _pour(plan, sag_true: float, control: bool, noise_n: float = 0.05, seed: int = 0):
+def _pour(plan, sag_true: float, control: bool, noise_n: float = 0.05, seed: int = 0, misread_ml=None):
     """Run the plan on a plant whose pitcher tilts ``sag_true`` deg more than commanded; returns the
-    true flow (ml/s) per sample, the controller and the weighed volume per sample."""
+    true flow (ml/s) per sample, the controller and the weighed volume per sample. ``misread_ml``
+    (per sample): milk the wrist reads as poured that was not (the weighing's error)."""
     pitcher = Pitcher()
     rng = np.random.default_rng(seed)
     n = len(plan.t)
@@ -50,6 +51,8 @@ def _pour(plan, sag_true: float, control: bool, noise_n: float = 0.05, seed: int
     dt = 1.0 / PLAN_RATE
     for k in range(n):
         force_z = -(GRIPPER + SHELL + milk * DENSITY * 1e-6) * G + noise_n * rng.standard_normal()
+        if misread_ml is not None:
+            force_z += misread_ml[k] * DENSITY * 1e-6 * G
         weighed = weigher.update(k, force_z)
         sag_c, milk_c = ctl.update(k, weighed, weigher.tared) if control else (0.0, 0.0)
         tilt_cmd = max(0.0, plan.pitcher_tilt[k] + sag_c + milk_c)
@@ -99,3 +102,24 @@ def test_a_rigid_grip_needs_no_correction(heart_plan):
     flows, ctl, weighed = _pour(heart_plan, sag_true=0.0, control=True)
     assert abs(ctl.sag) < 0.5
     assert np.sum(flows) / PLAN_RATE == pytest.approx(heart_plan.poured[-1], rel=0.03)
+
+
+def test_the_cut_through_pours_its_plan_though_the_weighing_misreads_the_lift(heart_plan, monkeypatch):
+    """A heart's lift and cut, where the wrist misread the poured milk by 3-5 ml in a brew (the pitcher
+    tilts and moves quickly): the milk left comes from the pour model's own count, pulled toward the
+    weighing over MILK_BLEND_S, so the cut's thin stream (where the flow changes by 0.5 ml/s per ml of
+    milk) still pours about its plan. Taking the weighing at once (the old estimate), it pours 39 % more."""
+    from lattebot.task import flow_control
+
+    plan = heart_plan
+    peak = int(np.argmax(plan.flow))
+    after = np.arange(len(plan.t)) > peak
+    misread = np.where(after & (plan.flow < 8.0), 4.0, 0.0)  # from the blob's end through the lift and cut
+    cut = after & (plan.flow > 0.5) & (np.arange(len(plan.t)) > peak + np.argmax(plan.flow[peak:] < 0.1))
+    ratio, blended, at_once = {}, flow_control.MILK_BLEND_S, 1.0 / PLAN_RATE
+    for blend in (blended, at_once):
+        monkeypatch.setattr(flow_control, "MILK_BLEND_S", blend)
+        flows, _, _ = _pour(plan, sag_true=0.0, control=True, misread_ml=misread)
+        ratio[blend] = float(flows[cut].mean() / plan.flow[cut].mean())
+    assert 0.85 < ratio[blended] < 1.2, ratio  # measured 1.14 (1 s)
+    assert ratio[at_once] > 1.3, ratio  # measured 1.39
