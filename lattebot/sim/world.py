@@ -9,6 +9,8 @@ simulation's state. Table frame (m) for props; joint paths (N, 14) rad.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from lattebot.errors import InputError
@@ -25,6 +27,13 @@ from lattebot.task.world import Clash, Grips
 #: Slack (m) a robot body may sink into a prop before it counts (active contacts with the static
 #: environment and within the robot count at any depth: the physics pushes back at once).
 PROP_SLACK = 0.001
+#: Clearance (m) a held vessel keeps from the machine along a path: the path is checked every few
+#: samples (a thin graze fell between them: 11 N on the housing) and the vessel sits a few mm off
+#: in the hand.
+HELD_CLEARANCE = 0.01
+#: The workcell's geoms a held vessel may touch: where vessels are set down (the drip tray under the
+#: spout too: a safe stop sets the cup down where it waits).
+SET_DOWN_SURFACES = ("floor", "table_top", "serving_coaster", "machine_drip_tray")
 #: A gripper whose measured opening is at most this (m) holds nothing, even when closed.
 EMPTY_GRIP = 0.001
 _SIDES = ("left", "right")
@@ -55,7 +64,8 @@ class MujocoWorld:
         import mujoco
 
         self.w = w = workcell
-        m = self.model = w.model
+        # its own copy of the model: the obstacles' contact margins below must not reach the physics
+        m = self.model = copy.copy(w.model)
         self.cup_geometry: CupGeometry = w.config.cup_geometry
         self.pitcher_geometry: PitcherGeometry = w.config.pitcher_geometry
         self.grips = workcell_grips(w)
@@ -81,6 +91,12 @@ class MujocoWorld:
         self._qadr = {v: int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{v}_free")])
                       for v in VESSELS}
         self.poses = {"cup": placement_pose(cup), "pitcher": placement_pose(pitcher)}
+        # What a held vessel must not touch: every static geom but the surfaces a vessel is set down on.
+        static = ~(w.robot_mask | w.prop_mask)[m.geom_bodyid]
+        self._obstacle_geom = static & ~np.isin([m.geom(g).name for g in range(m.ngeom)], SET_DOWN_SURFACES)
+        # contacts with an obstacle are reported from HELD_CLEARANCE away (dist > 0 until they touch)
+        m.geom_margin[self._obstacle_geom] = HELD_CLEARANCE
+        self._vessel_body = {v: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, v) for v in VESSELS}
 
     # -- the layout
     def vessel_mass(self, vessel: str) -> float:
@@ -139,6 +155,7 @@ class MujocoWorld:
                 tcp = body_to_table(yumi.arm(side).fk(q[:, arm_slice(side)], frame="tcp"))
                 props[vessel] = tcp @ np.linalg.inv(self.grips.of(vessel))
         fixed = {v: self.poses[v] for v in VESSELS if v not in props}
+        moving = {self._vessel_body[v] for v in props}
         for i in range(2):
             d.qpos[w.finger_qadr[i]] = fingers[i]
         quat = np.zeros(4)
@@ -157,6 +174,10 @@ class MujocoWorld:
                 b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
                 r1, r2 = w.robot_mask[b1], w.robot_mask[b2]
                 if not (r1 or r2):
+                    # a held vessel at the machine: the robot would push it there (10-60 N in a campaign)
+                    vessel, obstacle = (b1, c.geom2) if b1 in moving else (b2, c.geom1)
+                    if c.dist < HELD_CLEARANCE and vessel in moving and self._obstacle_geom[obstacle]:
+                        return Clash(k, m.body(vessel).name, m.body(int(m.geom_bodyid[obstacle])).name)
                     continue
                 env = c.exclude == 0 and r1 != r2 and not w.prop_mask[b2 if r1 else b1]
                 if c.dist > (0.0 if env or (r1 and r2) else -PROP_SLACK):

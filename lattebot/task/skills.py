@@ -232,9 +232,8 @@ def check_path(cell: Cell, world: World, st: BrewState, q: np.ndarray, what: str
         raise StepFailed(f"cannot plan {what}: {clash}")
 
 
-def joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what: str,
-               monitor: Monitor | None = None) -> None:
-    """A checked joint move from the measured joints (detouring around clashes), executed."""
+def plan_joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what: str) -> planner.JointPlan:
+    """A checked joint move from the measured joints, detouring around clashes. Raises StepFailed."""
 
     def wide(side: str, q_arm: np.ndarray) -> np.ndarray | None:
         x, y, z = WIDE_VIA
@@ -250,10 +249,18 @@ def joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what
         return clear(q) or milk_spill(world, st, q)
 
     try:
-        plan = planner.plan_clear_joint_move(cell.measured_q(), q_goal, PLANNING_LIMITS, st.scenario.speed, cm,
+        return planner.plan_clear_joint_move(cell.measured_q(), q_goal, PLANNING_LIMITS, st.scenario.speed, cm,
                                              cell.gripper_command(), clear_and_milk_in, wide)
     except PlanningError as exc:
         raise StepFailed(f"cannot plan {what}: {exc}") from None
+
+
+def joint_move(cell: Cell, world: World, st: BrewState, q_goal: np.ndarray, what: str,
+               monitor: Monitor | None = None, plan: planner.JointPlan | None = None) -> None:
+    """A checked joint move from the measured joints (detouring around clashes), executed; ``plan``
+    one :func:`plan_joint_move` made from the same joints, if any."""
+    if plan is None:
+        plan = plan_joint_move(cell, world, st, q_goal, what)
     if plan.detour == "raised":
         event(cell, st, "detour", f"{what}: {plan.avoided}; went through a raised via point")
     elif plan.detour == "wide":

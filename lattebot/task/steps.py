@@ -28,7 +28,7 @@ from lattebot.task.grasping import ForceGuard, SlipMonitor, centred_grasp, guard
 from lattebot.task.pour_plan import rot_z
 from lattebot.task.skills import (GRAVITY, BrewState, StepFailed, check_path, event, ft_world, held_vessel_pose,
                                   hold_and_read, hold_capsule, holds_something, ik_near, joint_move, line, move_above,
-                                  payload, retreat, shifted, static_clear, tcp_pose)
+                                  payload, plan_joint_move, retreat, shifted, static_clear, tcp_pose)
 from lattebot.task.world import World
 
 #: A calibrated F/T bias above this (N) is reported as a fault.
@@ -281,7 +281,21 @@ def espresso_and_pitcher(cell: Cell, world: World, st: BrewState) -> ShotAndPitc
     q = cell.measured_q()
     q[:7] = ik_near(cell, world, st, "left", T_cup @ world.grips.cup, q[:7])
     hold_capsule(world, st, "left")
-    joint_move(cell, world, st, q, "bringing the cup under the espresso spout")
+    what = "bringing the cup under the espresso spout"
+    try:
+        direct = plan_joint_move(cell, world, st, q, what)
+    except StepFailed:
+        direct = None
+    if direct is not None:
+        joint_move(cell, world, st, q, what, plan=direct)
+    else:
+        # In front of the spout first, then straight in, the way it is drawn out: beside the machine
+        # the joint move swept the held cup through its housing (10-60 N) and no via point avoided it.
+        T_front = T_cup.copy()
+        T_front[0, 3] -= DRAW_OUT
+        q[:7] = ik_near(cell, world, st, "left", T_front @ world.grips.cup, q[:7])
+        joint_move(cell, world, st, q, "bringing the cup in front of the espresso spout")
+        line(cell, world, st, "left", T_cup @ world.grips.cup, "sliding the cup under the espresso spout")
     target = st.scenario.espresso_ml
     cell.espresso.pull_shot(target)
     pitcher = pick_pitcher(cell, world, st)

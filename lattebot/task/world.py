@@ -49,7 +49,7 @@ def pitcher_handle_point(g: PitcherGeometry) -> np.ndarray:
 @dataclass(frozen=True)
 class Clash:
     """A robot body would touch something along a path: at sample ``sample`` of the path, ``robot``
-    (a robot body) and ``other`` (a robot body, a prop, the machine, the table)."""
+    (a robot body, or a vessel it holds) and ``other`` (a robot body, a prop, the machine, the table)."""
 
     sample: int
     robot: str

@@ -15,12 +15,14 @@ from lattebot.task.scenario import Faults, load_scenario
 # ------------------------------------------------------------------ in the workcell
 
 def _brew(tmp_path, **faults):
+    """A brew with faults, robot and physics only: the latte, its figures and the RAPID modules are the
+    default brew's tests' (``default_brew``)."""
     from lattebot.brew_command import brew
 
     sc = load_scenario()
     if faults:
         sc = dataclasses.replace(sc, faults=dataclasses.replace(Faults(), **faults))
-    rep = brew(sc, tmp_path, video=False, progress=False)
+    rep = brew(sc, tmp_path, video=False, progress=False, rapid=False, latte=False, figures=False)
     on_disk = json.loads((tmp_path / "report.json").read_text())
     assert on_disk["success"] == rep["success"]
     return rep
