@@ -11,8 +11,9 @@ Closed on the weighed mass against the pour model (:class:`lattebot.latte.pitche
   and corrects for the milk actually left (less milk needs more tilt for the same flow and starts
   pouring later): the model's own count of what it poured, pulled toward the weighing over
   MILK_BLEND_S (the wrist misreads by a few ml while the pitcher lifts and tilts quickly, and a thin
-  stream late in the pour changes by 0.5 ml/s per ml of milk: a heart's cut ran 12-18 % above plan). Rates, not totals, are compared: milk poured before the estimate converged is not
-  won back by distorting the pattern that follows.
+  stream late in the pour changes by 0.5 ml/s per ml of milk: a heart's cut ran 12-18 % above plan).
+  Rates, not totals, are compared: milk poured before the estimate converged is not won back by
+  distorting the pattern that follows.
 
 All times in seconds, angles in degrees, volumes in ml, accelerations in m/s^2 (table frame, z up).
 """
