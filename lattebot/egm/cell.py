@@ -258,6 +258,20 @@ class EgmCell:
         self._sync_outside()
         return float(self.row[L.CLOCK]) - self.t0
 
+    def link_loss(self, window_s: float = 1.0) -> float:
+        """The robot's cycles (one per 1 / rate s of its clock) in the last ``window_s`` of robot time
+        for which no row came: a message of either arm lost or dropped on the way. One-way (robot to
+        sensor): a lost reference on the way back shows only in the tracking."""
+        if not window_s > 0:
+            raise InputError(f"the window must be > 0 s, got {window_s}")
+        self._sync_outside()
+        clocks = np.array([r[L.CLOCK] for r in self.log[-int(2 * window_s * self.rate) - 2:]])
+        start = max(clocks[-1] - window_s, clocks[0])
+        expected = round((clocks[-1] - start) * self.rate)
+        if expected <= 0:
+            return 0.0
+        return max(0.0, 1.0 - int((clocks > start + 0.5 / self.rate).sum()) / expected)
+
     def _sync_outside(self) -> None:
         # Inside a motion (a monitor, a hold's each(), between a stream's setpoints) the current row
         # is the one being handled; outside, the robot's newest.

@@ -154,6 +154,9 @@ class KinematicCell:
     def time(self) -> float:
         return self.t
 
+    def link_loss(self, window_s: float = 1.0) -> float:
+        return 0.0  # perfect tracking, no link
+
     def measured_q(self) -> np.ndarray:
         return self.q.copy()
 

@@ -125,6 +125,9 @@ class MujocoCell:
     def time(self) -> float:
         return float(self.workcell.data.time)
 
+    def link_loss(self, window_s: float = 1.0) -> float:
+        return 0.0  # the recipe steps the physics itself: no cycle goes missing
+
     def measured_q(self) -> np.ndarray:
         return self.workcell.arm_q()
 

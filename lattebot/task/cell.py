@@ -126,6 +126,10 @@ class Cell(Protocol):
     def time(self) -> float:
         """The cell's clock (s)."""
 
+    def link_loss(self, window_s: float = 1.0) -> float:
+        """The share (0..1) of the robot's control cycles in the last ``window_s`` (s) whose state never
+        reached the recipe: lost on the network, or late. 0.0 where nothing stands between them."""
+
     def measured_q(self) -> np.ndarray:
         """Measured joint positions (14,) rad."""
 

@@ -69,6 +69,12 @@ STAND_UPRIGHT = (0.12, 0.06)
 #: (tipped out on the way, or it stayed in a pitcher that turned in the gripper); more, and the
 #: flow control lost the pour (over a lossy link: the cup brims and the lip dips into the milk).
 POUR_WEIGHED_RANGE = (0.8, 1.25)
+#: The closed-loop pour streams a corrected setpoint every robot cycle: it starts only when the cell
+#: lost at most this share of the robot's cycles over the last POUR_LINK_WINDOW_S (s). Over EGM 1 %
+#: packet loss each way (about 2 % of the cycles: either arm's message) poured to plan; 10 % (19 %)
+#: lost the pour (223 ml for 158).
+POUR_LINK_LOSS_MAX = 0.05
+POUR_LINK_WINDOW_S = 1.0
 #: Finger targets (m) while both grippers squeeze through the pour.
 SQUEEZE = np.array([-0.02, -0.02])
 
@@ -146,6 +152,16 @@ def check_pour(scenario: Scenario) -> PourPlan:
         raise InputError(f"the pour of {scenario.pattern!r} cannot be made: {exc}") from None
 
 
+def check_link(cell: Cell) -> None:
+    """Refuse the closed-loop pour over a link that loses too many of the robot's cycles
+    (:data:`POUR_LINK_LOSS_MAX`): before the pitcher comes to the cup, not after the milk ran away."""
+    loss = cell.link_loss(POUR_LINK_WINDOW_S)
+    if loss > POUR_LINK_LOSS_MAX:
+        raise StepFailed(f"the link to the robot lost {loss:.0%} of its control cycles over the last "
+                         f"{POUR_LINK_WINDOW_S:.0f} s; the closed-loop pour needs at most {POUR_LINK_LOSS_MAX:.0%}: "
+                         "check the network between this computer and the controller (docs/egm.md)")
+
+
 def pour(cell: Cell, world: World, st: BrewState) -> Poured:
     program = _program(st.scenario.pattern)
     # As sharp as the arms can follow: the pour's smoothing rounds a rosetta's 3 Hz wiggle and a
@@ -167,6 +183,7 @@ def pour(cell: Cell, world: World, st: BrewState) -> Poured:
     joint_move(cell, world, st, q, "holding the cup out for the pour")
     cup_shift = _cup_in_hand_shift(cell, world, st, float(plan.level[0]))
     st.cm.hold("left", None)  # from here the pour model keeps the pitcher clear of the cup
+    check_link(cell)
     joint_move(cell, world, st, start.q, "bringing the pitcher to the cup")
     executed = run_pour(cell, world, st, plan, start, cup_shift)
     st.pitcher_milk_ml = max(0.0, st.milk_ml - executed.weighed_ml)

@@ -10,6 +10,7 @@ import pytest
 from lattebot.egm.cell import EgmCell, EgmCellConfig, RobotUnreachable
 from lattebot.egm.link import LinkConfig
 from lattebot.egm.virtual import VirtualYumiProcess
+from lattebot.errors import InputError
 from lattebot.motion.joint_move import move_to_config
 from lattebot.task import perception
 from lattebot.task.cell import Cell
@@ -83,6 +84,13 @@ def test_stream_one_setpoint_per_cycle(egm_cell):
     egm_cell.hold(0.1)
     assert abs(egm_cell.measured_q()[0] - (q[0] + 0.05)) < 2e-3
     assert 0.39 < egm_cell.time() - t0 < 0.4 + 0.1 + 0.5 + 0.2
+
+
+def test_a_clean_link_delivers_the_robots_cycles(egm_cell):
+    egm_cell.hold(1.0)
+    assert egm_cell.link_loss(1.0) < 0.05  # a missed 4 ms cycle here and there on a busy machine
+    with pytest.raises(InputError, match="window"):
+        egm_cell.link_loss(0.0)
 
 
 def test_grippers_over_rws(egm_cell):

@@ -37,3 +37,9 @@ def test_short_streams_end_over_a_link_losing_a_tenth_of_its_packets(lossy_cell)
         lossy_cell.hold(0.02)  # the stream is sent out, then the arm holds
     lossy_cell.hold(0.2)
     assert abs(lossy_cell.measured_q()[0] - base[0]) < 2e-3
+
+
+def test_the_cell_measures_the_cycles_the_lossy_link_drops(lossy_cell):
+    """10 % of each arm's messages lost: a cycle's row needs both, so about 19 % of the cycles."""
+    lossy_cell.hold(1.0)
+    assert 0.08 < lossy_cell.link_loss(1.0) < 0.35
