@@ -1,6 +1,6 @@
 """Packed arrays for the IK kernels: an arm's chain, the target-independent search grid, one target.
 
-Each is one contiguous float array (or two for the grid), read through small inlined accessors, so
+Each is one contiguous float array (a tuple of six for the grid), read through small inlined accessors, so
 that a kernel call passes three arguments instead of twenty (numba's dispatch cost grows with them).
 """
 
@@ -93,7 +93,8 @@ def pack_arm(H, O, FR, Fp, S, W0, e_r, lower, upper) -> np.ndarray:  # type: ign
 
 
 # grid: (n2, 16) rows [q2, R2 (9), X13 (3), axis3 (3)], (n6, 17) rows [q6, R6 (9), lam7, lam5, u (3), rad_u, d6]
-# and the same q6 data by column (6, n6): [lam7, u (3), rad_u, d6] (grid_w6)
+# and the same q6 data by column (6, n6): [lam7, u (3), rad_u, d6] (grid_w6); ik.py appends _gridnode.pack_frames'
+# three arrays (grid_rows, grid_cols, grid_consts)
 @numba.njit(**_JIT, inline="always")
 def grid_R2(g):  # type: ignore[no-untyped-def]
     return g[0][:, 1:10]
@@ -113,6 +114,24 @@ def grid_axis3(g):  # type: ignore[no-untyped-def]
 def grid_w6(g):  # type: ignore[no-untyped-def]
     """The q6 nodes' data by column (6, n6): lam7, u (3), rad_u, d6, each contiguous over the nodes."""
     return g[2]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_rows(g):  # type: ignore[no-untyped-def]
+    """The q2 nodes' rows in joint-aligned frames (n2, _gridnode.ROW_SIZE)."""
+    return g[3]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_cols(g):  # type: ignore[no-untyped-def]
+    """The q6 nodes' data in joint-aligned frames by column (_gridnode.COL_SIZE, n6)."""
+    return g[4]
+
+
+@numba.njit(**_JIT, inline="always")
+def grid_consts(g):  # type: ignore[no-untyped-def]
+    """The arm's constants for _gridnode.node (_gridnode.CONST_SIZE,)."""
+    return g[5]
 
 
 @numba.njit(**_JIT)

@@ -18,11 +18,13 @@ import numpy as np
 
 from lattebot.robot import _chain
 from lattebot.robot import _vec as v3
+from lattebot.robot._gridnode import (COL_SIZE, ROW_SIZE, col_data, node, node_consts, pose_frame, row_a, row_data,
+                                      row_P)
 from lattebot.robot._pack import (arm_er, arm_Fp, arm_FR, arm_H, arm_lower, arm_O, arm_S, arm_upper, arm_W0,
-                                  grid_axis3, grid_R2, grid_w6, grid_X13, pose_e_ce,
-                                  pose_n_sew, pose_o7, pose_R07, pose_T, shoulder_node, wrist_node)
-from lattebot.robot._point import _node, point
+                                  grid_cols, grid_consts, grid_rows, pose_T)
+from lattebot.robot._point import point
 from lattebot.robot._ridge import RIDGE_Q6, RIDGE_TOL, ridge_seeds
+from lattebot.robot._roots import ERR, NULL, Q_WRAP, SIGMA, exact_sigmas, new_roots, polish_into
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -48,23 +50,22 @@ def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
     """Residuals on the whole (q2, q6) grid for both SP4 branches into r (2, 3, n2, n6):
     r[b, 0] the reach, r[b, 1] the alignment, r[b, 2] 1.0 beyond SP4's fold else 0.0.
 
-    Everything that depends on q2 alone is hoisted out of the innermost loop over q6, which runs once
-    per branch over the q6 nodes' structure-of-arrays data (grid_w6) so that LLVM vectorises it
-    (both branches in one body, or the q6 nodes read row-wise, and it does not: 2.4x slower).
+    The node is _gridnode.node (the chain in joint-aligned frames). Everything that depends on q2 alone
+    is hoisted out of the innermost loop over q6, which runs once per branch over the q6 nodes'
+    structure-of-arrays data (grid_cols) so that LLVM vectorises it (both branches in one body, or the
+    q6 nodes read row-wise, and it does not: 2.4x slower).
     """
-    H, O = arm_H(arm), arm_O(arm)
-    R2g, X13g, A3g, W = grid_R2(grid), grid_X13(grid), grid_axis3(grid), grid_w6(grid)
-    z7 = v3.mv(pose_R07(pose), v3.row(H, 6))
-    o7, e_ce, n_sew = pose_o7(pose), pose_e_ce(pose), pose_n_sew(pose)
-    n2, n6 = R2g.shape[0], W.shape[1]
+    rows, cols, K = grid_rows(grid), grid_cols(grid), grid_consts(grid)
+    kc = node_consts(K)
+    z7, o7, n, e, c = pose_frame(arm, K, pose)
+    n2, n6 = rows.shape[0], cols.shape[1]
     for i in range(n2):
-        R2 = v3.mat_row(R2g, i)
-        X13 = v3.row(X13g, i)
-        axis3 = v3.row(A3g, i)
+        P, ev, X13, p3 = row_P(rows, i)
+        a = row_a(n, o7, X13)
         for b in range(2):
             for j in range(n6):
-                r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, R2, X13, axis3, W[0, j], (W[1, j], W[2, j], W[3, j]),
-                                     W[4, j], W[5, j], b)
+                r0, r1, fold = node(kc, z7, o7, e, c, a, P, ev, p3, cols[0, j], (cols[1, j], cols[2, j], cols[3, j]),
+                                    (cols[4, j], cols[5, j], cols[6, j]), cols[7, j], cols[8, j], b)
                 r[b, 0, i, j] = r0
                 r[b, 1, i, j] = r1
                 r[b, 2, i, j] = 1.0 if fold else 0.0
@@ -84,81 +85,84 @@ def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-unt
     """
     H, O = arm_H(arm), arm_O(arm)
     G2, G6 = grid[0], grid[1]
+    K = grid_consts(grid)
+    kc = node_consts(K)
+    z7, o7, n, e, c = pose_frame(arm, K, pose)
     n2, n6 = r.shape[2], r.shape[3]
     cap = (n2 - 1) * (n6 - 1) * 2
     seeds = np.empty((cap, 7))
     cells = np.empty((cap, 3), dtype=np.int64)
+    # the sub-grids' nodes, computed once per grid line (a cell's q2 sub-nodes serve its whole row of
+    # cells, its q6 sub-nodes its column)
     sub_R2 = np.empty((sub + 1, 9))
     sub_X13 = np.empty((sub + 1, 3))
-    sub_A3 = np.empty((sub + 1, 3))
-    sub_R6 = np.empty((sub + 1, 9))
-    sub_l = np.empty((sub + 1, 2))
-    sub_w = np.empty((sub + 1, 5))  # u (3), rad_u, d6 of each sub-grid q6 node
-    z7 = v3.mv(pose_R07(pose), v3.row(H, 6))
-    o7, e_ce, n_sew = pose_o7(pose), pose_e_ce(pose), pose_n_sew(pose)
+    sub_rows = np.empty((sub + 1, ROW_SIZE))
     sub_q2 = np.empty(sub + 1)
-    sub_q6 = np.empty(sub + 1)
+    row_done = -1
+    sub_R6 = np.empty((n6 - 1, sub + 1, 9))
+    sub_l = np.empty((n6 - 1, sub + 1, 2))
+    sub_cols = np.empty((n6 - 1, sub + 1, COL_SIZE))
+    sub_q6 = np.empty((n6 - 1, sub + 1))
+    col_done = np.zeros(n6 - 1, dtype=np.bool_)
+    cand = np.empty((2, n6 - 1), dtype=np.bool_)
     count = 0
     for i in range(n2 - 1):
-        for j in range(n6 - 1):
-            for b in range(2):
+        for b in range(2):  # the corner tests of a row of cells, branch-free so that the loop vectorises
+            for j in range(n6 - 1):
                 folds = r[b, 2, i, j] + r[b, 2, i + 1, j] + r[b, 2, i, j + 1] + r[b, 2, i + 1, j + 1]
                 tol = near_fold if 0.0 < folds < 4.0 else near
                 ok = True
-                for c in range(2):
-                    lo = 1e300
-                    hi = -1e300
-                    small = 1e300
-                    for di in range(2):
-                        for dj in range(2):
-                            x = r[b, c, i + di, j + dj]
-                            lo = min(lo, x)
-                            hi = max(hi, x)
-                            small = min(small, abs(x))
-                    if not (lo <= 0.0 <= hi or small < tol * (hi - lo)):
-                        ok = False
-                        break
-                if not ok:
+                for ci in range(2):
+                    x0, x1, x2, x3 = r[b, ci, i, j], r[b, ci, i + 1, j], r[b, ci, i, j + 1], r[b, ci, i + 1, j + 1]
+                    lo = min(min(x0, x1), min(x2, x3))
+                    hi = max(max(x0, x1), max(x2, x3))
+                    small = min(min(abs(x0), abs(x1)), min(abs(x2), abs(x3)))
+                    ok = ok & ((lo <= 0.0) & (0.0 <= hi) | (small < tol * (hi - lo)))
+                cand[b, j] = ok
+        for j in range(n6 - 1):
+            for b in range(2):
+                if not cand[b, j]:
                     continue
                 # the sub-grid's nodes, then its best non-fold point
                 q2a, q2b, q6a, q6b = G2[i, 0], G2[i + 1, 0], G6[j, 0], G6[j + 1, 0]
-                for s in range(sub + 1):
-                    sub_q2[s] = q2a + (q2b - q2a) * s / sub
-                    sub_q6[s] = q6a + (q6b - q6a) * s / sub
-                    if abs(sub_q2[s]) >= 1e-4:  # axes 1 and 3 collinear at 0: no meeting point
-                        R2, X13 = shoulder_node(H, O, sub_q2[s])
-                        sub_R2[s] = R2
-                        sub_X13[s] = X13
-                        sub_A3[s] = v3.mv(R2, v3.row(H, 2))
-                    if abs(sub_q6[s]) >= 1e-4:
-                        R6, l7, l5 = wrist_node(H, O, sub_q6[s])
-                        sub_R6[s] = R6
-                        sub_l[s, 0], sub_l[s, 1] = l7, l5
-                        u = v3.axpy(l5, v3.row(H, 4), v3.sub(v3.row(O, 4), v3.row(O, 3)))
-                        u_ax = v3.dot(u, v3.row(H, 3))
-                        sub_w[s, 0], sub_w[s, 1], sub_w[s, 2] = u
-                        sub_w[s, 3] = math.sqrt(max(0.0, v3.dot(u, u) - u_ax * u_ax))
-                        sub_w[s, 4] = v3.dot(v3.row(H, 4), v3.mv(R6, v3.row(H, 6)))
+                if row_done != i:
+                    row_done = i
+                    for s in range(sub + 1):
+                        sub_q2[s] = q2a + (q2b - q2a) * s / sub
+                        if abs(sub_q2[s]) >= 1e-4:  # axes 1 and 3 collinear at 0: no meeting point
+                            R2, X13 = row_data(H, O, K, sub_q2[s], sub_rows[s])
+                            sub_R2[s] = R2
+                            sub_X13[s] = X13
+                if not col_done[j]:
+                    col_done[j] = True
+                    for s in range(sub + 1):
+                        sub_q6[j, s] = q6a + (q6b - q6a) * s / sub
+                        if abs(sub_q6[j, s]) >= 1e-4:
+                            R6, l7, l5 = col_data(H, O, K, sub_q6[j, s], sub_cols[j, s])
+                            sub_R6[j, s] = R6
+                            sub_l[j, s, 0], sub_l[j, s, 1] = l7, l5
                 best = 1e300
                 bi, bj = -1, -1
                 for si in range(sub + 1):
                     if abs(sub_q2[si]) < 1e-4:
                         continue
+                    P, ev, X13, p3 = row_P(sub_rows, si)
+                    a = row_a(n, o7, X13)
                     for sj in range(sub + 1):
-                        if abs(sub_q6[sj]) < 1e-4:
+                        if abs(sub_q6[j, sj]) < 1e-4:
                             continue
-                        r0, r1, fold = _node(H, O, z7, o7, n_sew, e_ce, v3.mat_row(sub_R2, si), v3.row(sub_X13, si),
-                                             v3.row(sub_A3, si), sub_l[sj, 0], (sub_w[sj, 0], sub_w[sj, 1], sub_w[sj, 2]),
-                                             sub_w[sj, 3], sub_w[sj, 4], b)
+                        w = sub_cols[j, sj]
+                        r0, r1, fold = node(kc, z7, o7, e, c, a, P, ev, p3, w[0], (w[1], w[2], w[3]), (w[4], w[5], w[6]),
+                                            w[7], w[8], b)
                         score = abs(r0) * 100.0 + abs(r1)
                         if not fold and score < best:
                             best = score
                             bi, bj = si, sj
                 q = seeds[count]
                 if bi >= 0:
-                    point(arm, pose, v3.mat_row(sub_R2, bi), v3.row(sub_X13, bi), v3.mat_row(sub_R6, bj),
-                          sub_l[bj, 0], sub_l[bj, 1], b, q)
-                    q[1], q[5] = sub_q2[bi], sub_q6[bj]
+                    point(arm, pose, v3.mat_row(sub_R2, bi), v3.row(sub_X13, bi), v3.mat_row(sub_R6[j], bj),
+                          sub_l[j, bj, 0], sub_l[j, bj, 1], b, q)
+                    q[1], q[5] = sub_q2[bi], sub_q6[j, bj]
                 else:
                     point(arm, pose, v3.mat_row(G2[:, 1:10], i), v3.row(G2[:, 10:13], i), v3.mat_row(G6[:, 1:10], j),
                           G6[j, 10], G6[j, 11], b, q)
@@ -171,32 +175,6 @@ def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-unt
 @numba.njit(**_JIT, inline="always")
 def _wrap(x):  # type: ignore[no-untyped-def]
     return (x + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@numba.njit(**_JIT)
-def first_of_duplicates(q, tol):  # type: ignore[no-untyped-def]
-    """Indices of the rows of q (n, 7), angles wrapped to [-pi, pi), that repeat no earlier kept row
-    (difference below tol in every joint, modulo 2 pi)."""
-    n = q.shape[0]
-    keep = np.empty(n, dtype=np.int64)
-    count = 0
-    for i in range(n):
-        duplicate = False
-        for k in range(count):
-            row = keep[k]
-            same = True
-            for j in range(7):
-                d = abs(q[i, j] - q[row, j])
-                if min(d, 2 * math.pi - d) > tol:
-                    same = False
-                    break
-            if same:
-                duplicate = True
-                break
-        if not duplicate:
-            keep[count] = i
-            count += 1
-    return keep[:count].copy()
 
 
 @numba.njit(**_JIT)
@@ -217,18 +195,6 @@ def _polish_arm(arm, pose, seeds, max_iter):  # type: ignore[no-untyped-def]
                 q[stalled[n]] = q2[n]
                 err[stalled[n]] = err2[n]
     return q, err
-
-
-@numba.njit(**_JIT)
-def _converged_distinct(q, err, tol):  # type: ignore[no-untyped-def]
-    """The rows with err < tol, wrapped to [-pi, pi), without duplicates (1e-6 per joint)."""
-    ok = np.nonzero(err < tol)[0]
-    qw = np.empty((ok.shape[0], 7))
-    for n in range(ok.shape[0]):
-        for j in range(7):
-            qw[n, j] = _wrap(q[ok[n], j])
-    first = first_of_duplicates(qw, 1e-6)
-    return qw[first].copy(), err[ok][first].copy()
 
 
 @numba.njit(**_JIT)
@@ -292,37 +258,6 @@ def _select(arm, q, err, sigma):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def _with_flips(arm, pose, q, err, newton_iters, tol):  # type: ignore[no-untyped-def]
-    """Add the flipped partners of roots near the wrist (|q6| < FLIP_NEAR) or shoulder (|q2| < FLIP_NEAR)
-    singularity: Newton from (q5 +- pi, -q6, q7 +- pi), resp. (q1 +- pi, -q2, q3 +- pi).
-
-    For a spherical wrist that flip is an exact second solution; YuMi's axes 5 and 7 (1 and 3) do not
-    intersect, so it is only close, and closest where q6 (q2) is near 0. There the grid, parametrised by
-    q6 (q2), cannot see the partner: the meeting point X57 (X13) runs off as 1/q6 and the residuals of
-    the partner's cell are a narrow spike between its corners.
-    """
-    n = 0
-    for k in range(q.shape[0]):
-        n += (abs(q[k, 5]) < FLIP_NEAR) + (abs(q[k, 1]) < FLIP_NEAR)
-    if n == 0:
-        return q, err
-    seeds = np.empty((4 * n, 7))
-    m = 0
-    for k in range(q.shape[0]):
-        for mid, a, b in ((5, 4, 6), (1, 0, 2)):
-            if abs(q[k, mid]) < FLIP_NEAR:
-                for sa in (-1.0, 1.0):
-                    for sb in (-1.0, 1.0):
-                        seeds[m] = q[k]
-                        seeds[m, mid] = -q[k, mid]
-                        seeds[m, a] += sa * math.pi
-                        seeds[m, b] += sb * math.pi
-                        m += 1
-    q2, err2 = _polish_arm(arm, pose, seeds, newton_iters)
-    return _converged_distinct(np.vstack((q, q2)), np.concatenate((err, err2)), tol)
-
-
-@numba.njit(**_JIT)
 def _escaped_corners(arm, grid, pose, r, cells, q, err, tol):  # type: ignore[no-untyped-def]
     """Newton seeds at the corners of the candidate cells whose sub-grid seed converged to a root more
     than a cell width outside the cell: Newton went to another root, and the cell's own may be missed.
@@ -353,13 +288,43 @@ def _escaped_corners(arm, grid, pose, r, cells, q, err, tol):  # type: ignore[no
 
 
 @numba.njit(**_JIT)
-def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma, tol):  # type: ignore[no-untyped-def]
+def _flip_seeds(roots, count):  # type: ignore[no-untyped-def]
+    """Newton seeds at the flipped partners of roots near the wrist (|q6| < FLIP_NEAR) or shoulder
+    (|q2| < FLIP_NEAR) singularity: (q5 +- pi, -q6, q7 +- pi), resp. (q1 +- pi, -q2, q3 +- pi).
+
+    For a spherical wrist that flip is an exact second solution; YuMi's axes 5 and 7 (1 and 3) do not
+    intersect, so it is only close, and closest where q6 (q2) is near 0. There the grid, parametrised by
+    q6 (q2), cannot see the partner: the meeting point X57 (X13) runs off as 1/q6 and the residuals of
+    the partner's cell are a narrow spike between its corners.
+    """
+    n = 0
+    for k in range(count):
+        n += (abs(roots[k, Q_WRAP + 5]) < FLIP_NEAR) + (abs(roots[k, Q_WRAP + 1]) < FLIP_NEAR)
+    seeds = np.empty((4 * n, 7))
+    m = 0
+    for k in range(count):
+        for mid, a, b in ((5, 4, 6), (1, 0, 2)):
+            if abs(roots[k, Q_WRAP + mid]) < FLIP_NEAR:
+                for sa in (-1.0, 1.0):
+                    for sb in (-1.0, 1.0):
+                        seeds[m] = roots[k, Q_WRAP:Q_WRAP + 7]
+                        seeds[m, mid] = -roots[k, Q_WRAP + mid]
+                        seeds[m, a] += sa * math.pi
+                        seeds[m, b] += sb * math.pi
+                        m += 1
+    return seeds
+
+
+@numba.njit(**_JIT)
+def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma, tol, sigmas=True):  # type: ignore[no-untyped-def]
     """Every solution within the limits of one prepared pose: (q (k, 7), residual (k,), sigma_min (k,)).
 
     The grid (r: scratch (2, 3, n2, n6)), the candidate cells' seeds and the ridge seeds near the wrist
-    singularity, Newton from each; the flips of roots near a singularity; near-singular roots get a
-    search for a close partner along the augmented null direction; then the turns of the long-range
-    joints and the limits.
+    singularity, Newton from each (into a set of distinct roots, _roots.polish_into); the flips of roots
+    near a singularity; near-singular roots get a search for a close partner along the augmented null
+    direction; then the turns of the long-range joints and the limits. With ``sigmas`` False the
+    returned sigma of a root is only a lower bound where that bound is at least partner_sigma (the
+    roots are the same either way).
     """
     grid_residuals(arm, grid, pose, r)
     seeds, cells = grid_seeds(arm, grid, pose, r, near, near_fold, sub)
@@ -367,37 +332,39 @@ def solve(arm, grid, pose, r, near, near_fold, sub, newton_iters, partner_sigma,
     seeds = np.vstack((seeds, ridge_seeds(arm, grid, pose, r, RIDGE_Q6, RIDGE_TOL)))
     if seeds.shape[0] == 0:
         return np.empty((0, 7)), np.empty(0), np.empty(0)
-    q, err = _polish_arm(arm, pose, seeds, newton_iters)
+    roots = new_roots(16)
+    q, err, roots, count = polish_into(arm, pose, seeds, newton_iters, tol, STALL_FROM, STALLED, partner_sigma, roots, 0)
     more = _escaped_corners(arm, grid, pose, r, cells, q[:K], err[:K], tol)
     if more.shape[0]:
-        q2, err2 = _polish_arm(arm, pose, more, newton_iters)
-        q = np.vstack((q, q2))
-        err = np.concatenate((err, err2))
-    q, err = _converged_distinct(q, err, tol)
-    q, err = _with_flips(arm, pose, q, err, newton_iters, tol)
-    sigma, null = _sigmas(arm, pose, q)
+        _, _, roots, count = polish_into(arm, pose, more, newton_iters, tol, STALL_FROM, STALLED, partner_sigma, roots, count)
+    flips = _flip_seeds(roots, count)
+    if flips.shape[0]:
+        _, _, roots, count = polish_into(arm, pose, flips, newton_iters, tol, STALL_FROM, STALLED, partner_sigma, roots, count)
     searched = 0  # roots [0, searched) have had their partner search
     for _ in range(PARTNER_ROUNDS):  # partners found are searched in turn: a walk along the near-continuum
         n_part = 0
-        for k in range(searched, q.shape[0]):
-            if CONTINUUM_SIGMA <= sigma[k] < partner_sigma:
+        for k in range(searched, count):
+            if CONTINUUM_SIGMA <= roots[k, SIGMA] < partner_sigma:
                 n_part += 1
-        if n_part == 0 or q.shape[0] > MAX_ROOTS:
+        if n_part == 0 or count > MAX_ROOTS:
             break
         steps = PARTNER_STEPS
         part = np.empty((steps.shape[0] * n_part, 7))
         m = 0
-        for k in range(searched, q.shape[0]):
-            if CONTINUUM_SIGMA <= sigma[k] < partner_sigma:
+        for k in range(searched, count):
+            if CONTINUUM_SIGMA <= roots[k, SIGMA] < partner_sigma:
                 for s in range(steps.shape[0]):
-                    part[m] = q[k] + steps[s] * null[k]
+                    for j in range(7):
+                        part[m, j] = roots[k, Q_WRAP + j] + steps[s] * roots[k, NULL + j]
                     m += 1
-        searched = q.shape[0]
-        q2, err2 = _polish_arm(arm, pose, part, newton_iters)
-        q, err = _converged_distinct(np.vstack((q, q2)), np.concatenate((err, err2)), tol)
-        sigma, null = _sigmas(arm, pose, q)
-    keep = _continuum_representatives(arm, q, sigma)
-    return _select(arm, q[keep].copy(), err[keep].copy(), sigma[keep].copy())
+        searched = count
+        _, _, roots, count = polish_into(arm, pose, part, newton_iters, tol, STALL_FROM, STALLED, partner_sigma, roots, count)
+    q = roots[:count, Q_WRAP:Q_WRAP + 7].copy()
+    keep = _continuum_representatives(arm, q, roots[:count, SIGMA].copy())
+    if sigmas:
+        exact_sigmas(arm, pose, roots, keep)
+    sigma = roots[:count, SIGMA].copy()
+    return _select(arm, q[keep].copy(), roots[:count, ERR][keep].copy(), sigma[keep].copy())
 
 
 @numba.njit(**_JIT)

@@ -26,7 +26,7 @@ import numpy as np
 
 from lattebot.errors import (ConvergenceError, InputError, JointLimitError, LattebotError, NotRigidError,
                              UnreachableError)
-from lattebot.robot import _local, _pack, _search
+from lattebot.robot import _gridnode, _local, _pack, _search
 from lattebot.robot.geometry import check_rigid
 from lattebot.robot.kinematics import Arm
 from lattebot.robot.self_motion import SelfMotion, probe_starts, self_motion
@@ -84,7 +84,9 @@ class IKArm(Arm):
         self._flange_offset = {**self._frame_to_flange, "flange": np.eye(4)}
         self._pack = _pack.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
                                       self.shoulder, self._wrist_zero, self.reference, self.lower, self.upper)
-        self._grid_pack = _pack.pack_grid(self._pack, q2, q6)
+        # the grid's nodes as _pack keeps them (the ridge search, the seeds' chains) and in the joint-aligned
+        # frames of _gridnode (the grid and its sub-grids)
+        self._grid_pack = (*_pack.pack_grid(self._pack, q2, q6), *_gridnode.pack_frames(self._pack, q2, q6))
         self._probe_starts = probe_starts(self)  # the self-motion's local-solve seeds
         wide = np.full(7, 10.0)  # and their local solves, unclamped
         self._free_pack = _pack.pack_arm(self.H, self.O, self._flange_zero[:3, :3], self._flange_zero[:3, 3],
@@ -125,6 +127,12 @@ class IKArm(Arm):
     def ik_solutions(self, T: np.ndarray, psi: float, frame: str = "flange") -> IKSolutions:
         """All solutions within joint limits of flange(frame) pose T (4x4, yumi_body) and arm angle psi,
         with their residuals and a near-singularity flag. See :meth:`ik`."""
+        q, err, sigma = self._solve(T, psi, frame, True)
+        return IKSolutions(q, err, sigma, sigma < SINGULAR_SIGMA)
+
+    def _solve(self, T: np.ndarray, psi: float, frame: str, sigmas: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The complete solve of one pose: (q, residual, sigma); without ``sigmas`` the sigma of a root far
+        from singular is only a lower bound (the q are the same: ``_search.solve``)."""
         if type(psi) is not float:
             try:
                 psi = float(psi)
@@ -144,9 +152,8 @@ class IKArm(Arm):
             )
         if not defined:
             raise InputError("the shoulder-wrist line is parallel to the arm-angle reference: arm angle undefined")
-        q, err, sigma = _search.solve(self._pack, self._grid_pack, self._pose, self._r, NEAR_MISS, NEAR_FOLD, SUBGRID,
-                                      NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL)
-        return IKSolutions(q, err, sigma, sigma < SINGULAR_SIGMA)
+        return _search.solve(self._pack, self._grid_pack, self._pose, self._r, NEAR_MISS, NEAR_FOLD, SUBGRID,
+                             NEWTON_ITERS, PARTNER_SIGMA, ACCEPT_TOL, sigmas)
 
     def ik(self, T: np.ndarray, psi: float | np.ndarray, frame: str = "flange") -> np.ndarray | list[np.ndarray]:
         """Every configuration within the joint limits with fk(q, frame) == T and sew_angle(q) == psi.
@@ -159,7 +166,7 @@ class IKArm(Arm):
         """
         if isinstance(T, np.ndarray) and T.ndim == 3:
             return [s.q for s in self.ik_solutions_batch(T, psi, frame)]
-        return self.ik_solutions(T, psi, frame).q
+        return self._solve(T, psi, frame, False)[0]  # the answer's sigma_min is not needed
 
     def ik_solutions_batch(self, T: np.ndarray, psi: np.ndarray, frame: str = "flange") -> list[IKSolutions]:
         """:meth:`ik_solutions` for N poses T (N, 4, 4) and arm angles psi (N,) (or one psi for all)."""
