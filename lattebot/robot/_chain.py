@@ -124,14 +124,16 @@ def rot_log(E):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT)
-def augmented(H, O, FR, Fp, S, W0, e_r, T, psi, q, F, A, zs, os):  # type: ignore[no-untyped-def]
+def augmented(H, O, FR, Fp, S, W0, e_r, T, psi, q, F, A, zs, os, fast_trig=False):  # type: ignore[no-untyped-def]
     """Residual F (7,) = [p - p*, log(R R*^T), psi - psi*] and its Jacobian A (7, 7) at q.
 
     Rows 0-5 of A are the geometric Jacobian (yumi_body); row 6 is the analytic arm-angle gradient
     through the wrist point W(q) and the elbow direction h(q) (Elias & Wen's SEW Jacobian).
-    zs, os (7, 3) are scratch space for the chain walk.
+    zs, os (7, 3) are scratch space for the chain walk. ``fast_trig``: the joints' sin and cos by
+    :func:`sincos` instead of libm (about a third of an evaluation's time; the complete IK's Newton
+    uses it, the local IK keeps libm's bits).
     """
-    R = chain(H, O, q, 7, zs, os)
+    R = chain(H, O, q, 7, zs, os, fast_trig)
     pf = frame_point(O, R, os, 7, v3.vec(Fp))
     W = frame_point(O, R, os, 7, v3.vec(W0))
     h = v3.row(zs, 3)  # the elbow axis, ABB axis 3

@@ -13,8 +13,8 @@ to 1e-10), with three changes that only change the arithmetic:
   about H4 split into three fixed vectors) is precomputed.
 
 Grid arrays (``pack_frames``): ``rows`` (n2, 18): P (9), e = C (R2^T (O1 - O0) + O2 - O1) (3), X13 - O0
-in B (3), axis 3 (R2 H3) in B (3); ``cols`` (9, n6) by column: lam7, u_perp (3) and H4 x u (3) in C,
-rad_u, d6; ``consts`` (33,): B (9), C (9), H4 in C (3), the three H5 parts (9), O3 - O2 in C (3).
+in B (3), axis 3 (R2 H3) in B (3); ``cols`` (10, n6) by column: lam7, u_perp (3) and H4 x u (3) in C,
+rad_u, d6, 1 / rad_u; ``consts`` (33,): B (9), C (9), H4 in C (3), the three H5 parts (9), O3 - O2 in C (3).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from lattebot.robot._pack import arm_H, arm_O, pose_e_ce, pose_n_sew, pose_o7, p
 
 _JIT = dict(cache=True, error_model="numpy")
 ROW_SIZE = 18
-COL_SIZE = 9
+COL_SIZE = 10
 CONST_SIZE = 33
 
 
@@ -83,6 +83,7 @@ def col_data(H, O, K, q6, out):  # type: ignore[no-untyped-def]
     out[4:7] = v3.cross(H4, u)
     out[7] = math.sqrt(max(0.0, v3.dot(u, u) - u_ax * u_ax))
     out[8] = v3.dot(v3.row(H, 4), v3.mv(R6, v3.row(H, 6)))
+    out[9] = 1.0 / out[7]
     return R6, lam7, lam5
 
 
@@ -137,11 +138,11 @@ def row_a(n, o7, X13):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(**_JIT, inline="always")
-def node(kc, z7, o7, e, c, a, P, ev, p3, lam7, up, wq, rad_u, d6, branch):  # type: ignore[no-untyped-def]
+def node(kc, z7, o7, e, c, a, P, ev, p3, lam7, up, wq, rad_u, inv_rad_u, d6, branch):  # type: ignore[no-untyped-def]
     """(reach, alignment, beyond SP4's fold) at one node and SP4 branch (0 or 1), as _point._node.
 
     kc from node_consts; z7, o7, e (e_CE), c (n_SEW x z7) from pose_frame; a from row_a; P, ev (e), p3
-    (axis 3) the q2 node's row; lam7, up, wq, rad_u, d6 the q6 node's column."""
+    (axis 3) the q2 node's row; lam7, up, wq, rad_u, 1 / rad_u, d6 the q6 node's column."""
     # the elbow axis h, unnormalised, on e_CE's side
     hx, hy, hz = a[0] + lam7 * c[0], a[1] + lam7 * c[1], a[2] + lam7 * c[2]
     sg = math.copysign(1.0, hx * e[0] + hy * e[1] + hz * e[2])
@@ -164,7 +165,7 @@ def node(kc, z7, o7, e, c, a, P, ev, p3, lam7, up, wq, rad_u, d6, branch):  # ty
     tx, ty = c1 * hx + s1 * hy, c1 * hy - s1 * hx
     t0 = P[0] * tx + P[1] * ty + P[2] * hz
     t1 = P[3] * tx + P[4] * ty + P[5] * hz
-    H4x, H4y, H4z = kc[0], kc[1], kc[2]
+    H4x, H4y = kc[0], kc[1]
     x3 = H4x * t0 + H4y * t1
     y3 = H4x * t1 - H4y * t0
     n3 = 1.0 / math.sqrt(x3 * x3 + y3 * y3)
@@ -178,12 +179,14 @@ def node(kc, z7, o7, e, c, a, P, ev, p3, lam7, up, wq, rad_u, d6, branch):  # ty
     vx = c3 * G0 + s3 * G1 - kc[12]
     vy = c3 * G1 - s3 * G0 - kc[13]
     vz = G2 - kc[14]
-    v_ax = vx * H4x + vy * H4y + vz * H4z
-    rad_v = math.sqrt(max(0.0, vx * vx + vy * vy + vz * vz - v_ax * v_ax))
-    # q4 by SP1 about H4: rot(H4, q4) u = v
+    # q4 by SP1 about H4: rot(H4, q4) u = v. (x4, y4) are v's components across H4 along u_perp and
+    # H4 x u, both of length rad_u, so v's radius about H4 is |(x4, y4)| / rad_u: no sqrt of a
+    # difference (better conditioned too)
     x4 = up[0] * vx + up[1] * vy + up[2] * vz
     y4 = wq[0] * vx + wq[1] * vy + wq[2] * vz
-    n4 = 1.0 / math.sqrt(x4 * x4 + y4 * y4)
+    s4 = math.sqrt(x4 * x4 + y4 * y4)
+    rad_v = s4 * inv_rad_u
+    n4 = 1.0 / s4
     # alignment: (rot(H4, q4) H5) . (R03^T z7) - d6, with rot(H4, q4) H5 = a5 + c4 b5 + s4 (H4 x H5)
     zx, zy = c1 * z7[0] + s1 * z7[1], c1 * z7[1] - s1 * z7[0]
     Z0 = P[0] * zx + P[1] * zy + P[2] * z7[2]

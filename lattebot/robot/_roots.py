@@ -148,7 +148,8 @@ def exact_sigmas(arm, pose, roots, idx):  # type: ignore[no-untyped-def]
     V = np.empty((7, 7))
     for k in idx:
         if roots[k, EXACT] == 0.0:
-            _chain.augmented(H, O, FR, Fp, S, W0, e_r, pose_T(pose), pose[37], roots[k, Q_RAW:Q_RAW + 7], F, A, zs, os)
+            _chain.augmented(H, O, FR, Fp, S, W0, e_r, pose_T(pose), pose[37], roots[k, Q_RAW:Q_RAW + 7], F, A, zs, os,
+                              True)
             roots[k, SIGMA] = _chain.smallest_singular(A, U, V, roots[k, NULL:NULL + 7])
             roots[k, EXACT] = 1.0
 
@@ -163,7 +164,7 @@ def _newton(H, O, FR, Fp, S, W0, e_r, T, psi, q, max_iter, roots, count, A, F, d
         hit = _known(roots, count, q)
         if hit >= 0:
             return roots[hit, ERR], hit, False
-        _chain.augmented(H, O, FR, Fp, S, W0, e_r, T, psi, q, F, A, zs, os)
+        _chain.augmented(H, O, FR, Fp, S, W0, e_r, T, psi, q, F, A, zs, os, True)
         err = 0.0
         for i in range(7):
             err = max(err, abs(F[i]))
@@ -231,7 +232,7 @@ def polish_into(arm, pose, seeds, max_iter, tol, stall_from, stalled, exact_belo
         roots[count, Q_WRAP:Q_WRAP + 7] = qw
         roots[count, ERR] = err
         if not fresh:  # A is the augmented Jacobian at q where Newton stopped right after evaluating it
-            _chain.augmented(H, O, FR, Fp, S, W0, e_r, T, psi, q, F, A, zs, os)
+            _chain.augmented(H, O, FR, Fp, S, W0, e_r, T, psi, q, F, A, zs, os, True)
         lower = sigma_lower(A, U, dq)
         if lower < exact_below:
             roots[count, SIGMA] = _chain.smallest_singular(A, U, V, roots[count, NULL:NULL + 7])

@@ -65,7 +65,7 @@ def grid_residuals(arm, grid, pose, r):  # type: ignore[no-untyped-def]
         for b in range(2):
             for j in range(n6):
                 r0, r1, fold = node(kc, z7, o7, e, c, a, P, ev, p3, cols[0, j], (cols[1, j], cols[2, j], cols[3, j]),
-                                    (cols[4, j], cols[5, j], cols[6, j]), cols[7, j], cols[8, j], b)
+                                    (cols[4, j], cols[5, j], cols[6, j]), cols[7, j], cols[9, j], cols[8, j], b)
                 r[b, 0, i, j] = r0
                 r[b, 1, i, j] = r1
                 r[b, 2, i, j] = 1.0 if fold else 0.0
@@ -89,9 +89,9 @@ def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-unt
     kc = node_consts(K)
     z7, o7, n, e, c = pose_frame(arm, K, pose)
     n2, n6 = r.shape[2], r.shape[3]
-    cap = (n2 - 1) * (n6 - 1) * 2
-    seeds = np.empty((cap, 7))
-    cells = np.empty((cap, 3), dtype=np.int64)
+    # grown as needed: room for every cell (430 kB) cost a fresh mmap and its page faults on every call
+    seeds = np.empty((64, 7))
+    cells = np.empty((64, 3), dtype=np.int64)
     # the sub-grids' nodes, computed once per grid line (a cell's q2 sub-nodes serve its whole row of
     # cells, its q6 sub-nodes its column)
     sub_R2 = np.empty((sub + 1, 9))
@@ -153,11 +153,14 @@ def grid_seeds(arm, grid, pose, r, near, near_fold, sub):  # type: ignore[no-unt
                             continue
                         w = sub_cols[j, sj]
                         r0, r1, fold = node(kc, z7, o7, e, c, a, P, ev, p3, w[0], (w[1], w[2], w[3]), (w[4], w[5], w[6]),
-                                            w[7], w[8], b)
+                                            w[7], w[9], w[8], b)
                         score = abs(r0) * 100.0 + abs(r1)
                         if not fold and score < best:
                             best = score
                             bi, bj = si, sj
+                if count == seeds.shape[0]:
+                    seeds = np.concatenate((seeds, np.empty_like(seeds)))
+                    cells = np.concatenate((cells, np.empty_like(cells)))
                 q = seeds[count]
                 if bi >= 0:
                     point(arm, pose, v3.mat_row(sub_R2, bi), v3.row(sub_X13, bi), v3.mat_row(sub_R6[j], bj),
@@ -267,6 +270,9 @@ def _escaped_corners(arm, grid, pose, r, cells, q, err, tol):  # type: ignore[no
     G2, G6 = grid[0], grid[1]
     out = np.empty((4 * cells.shape[0], 7))
     scores = np.empty(4)
+    # escaped cells side by side share corners: each corner seeds once (the same seed again would end
+    # where it ended before: at the root it found, or not converged)
+    seen = np.zeros((G2.shape[0], G6.shape[0], 2), dtype=np.bool_)
     m = 0
     for k in range(cells.shape[0]):
         i, j, b = cells[k, 0], cells[k, 1], cells[k, 2]
@@ -280,6 +286,9 @@ def _escaped_corners(arm, grid, pose, r, cells, q, err, tol):  # type: ignore[no
         order = np.argsort(scores)
         for rank in range(4 if near else 1):
             di, dj = order[rank] // 2, order[rank] % 2
+            if seen[i + di, j + dj, b]:
+                continue
+            seen[i + di, j + dj, b] = True
             point(arm, pose, v3.mat_row(G2[:, 1:10], i + di), v3.row(G2[:, 10:13], i + di),
                   v3.mat_row(G6[:, 1:10], j + dj), G6[j + dj, 10], G6[j + dj, 11], b, out[m])
             out[m, 1], out[m, 5] = G2[i + di, 0], G6[j + dj, 0]
