@@ -15,12 +15,14 @@ from lattebot.task.scenario import Faults, load_scenario
 # ------------------------------------------------------------------ in the workcell
 
 def _brew(tmp_path, **faults):
+    """A brew with faults, robot and physics only: the latte, its figures and the RAPID modules are the
+    default brew's tests' (``default_brew``)."""
     from lattebot.brew_command import brew
 
     sc = load_scenario()
     if faults:
         sc = dataclasses.replace(sc, faults=dataclasses.replace(Faults(), **faults))
-    rep = brew(sc, tmp_path, video=False, progress=False)
+    rep = brew(sc, tmp_path, video=False, progress=False, rapid=False, latte=False, figures=False)
     on_disk = json.loads((tmp_path / "report.json").read_text())
     assert on_disk["success"] == rep["success"]
     return rep
@@ -89,6 +91,10 @@ def test_the_latte_is_the_executed_pour_and_shows_the_hearts_point_and_notch(def
     blob = analysis.main_blob(white)
     x = (np.arange(white.shape[1]) + 0.5 - white.shape[1] / 2) * meta["pixel_size_mm"] / 1000
     assert abs(float((blob.sum(axis=0) * x).sum() / blob.sum())) < 0.0025
+    # ... on the pour axis itself: the camera's rim slope gives the cup's lean in the fingers, which puts
+    # the milk's surface centre 0.7 mm further off than the rim's (mirror IoU about x = 0 measured 0.995;
+    # 0.91 when the pitcher followed the rim's centre)
+    assert pattern_measures.symmetry_iou(np.load(out / "foam.npy"), meta["pixel_size_mm"] / 1000) > 0.97
     assert any(e["kind"] == "correction" and "in the hand" in e["detail"] for e in rep["events"])
     assert meta["white_fraction"] > 0.15
 
