@@ -96,21 +96,6 @@ def pack_arm(H, O, FR, Fp, S, W0, e_r, lower, upper) -> np.ndarray:  # type: ign
 # and the same q6 data by column (6, n6): [lam7, u (3), rad_u, d6] (grid_w6); ik.py appends _gridnode.pack_frames'
 # three arrays (grid_rows, grid_cols, grid_consts)
 @numba.njit(**_JIT, inline="always")
-def grid_R2(g):  # type: ignore[no-untyped-def]
-    return g[0][:, 1:10]
-
-
-@numba.njit(**_JIT, inline="always")
-def grid_X13(g):  # type: ignore[no-untyped-def]
-    return g[0][:, 10:13]
-
-
-@numba.njit(**_JIT, inline="always")
-def grid_axis3(g):  # type: ignore[no-untyped-def]
-    return g[0][:, 13:16]
-
-
-@numba.njit(**_JIT, inline="always")
 def grid_w6(g):  # type: ignore[no-untyped-def]
     """The q6 nodes' data by column (6, n6): lam7, u (3), rad_u, d6, each contiguous over the nodes."""
     return g[2]

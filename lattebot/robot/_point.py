@@ -7,7 +7,8 @@ subproblems (``subproblems.py``):
     q4       SP1   rot(H4, q4) u = R03^T (X57 - o4)                  residual 1: the radii differ
     q5, q7   SP1   after the wrist alignment                        residual 2: H5 . R47 H7 mismatch
 
-Used by the grid search (``_search.py``) and the ridge search near the wrist singularity (``_ridge.py``).
+``point`` gives the seeds' joint values (``_search.py``), ``_node`` the ridge search's residuals near the wrist
+singularity (``_ridge.py``); the grid and its sub-grids use the same chain in joint-aligned frames (``_gridnode.py``).
 """
 
 from __future__ import annotations
