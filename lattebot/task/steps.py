@@ -285,10 +285,6 @@ def espresso_and_pitcher(cell: Cell, world: World, st: BrewState) -> ShotAndPitc
     try:
         direct = plan_joint_move(cell, world, st, q, what)
     except StepFailed:
-        direct = None
-    if direct is not None:
-        joint_move(cell, world, st, q, what, plan=direct)
-    else:
         # In front of the spout first, then straight in, the way it is drawn out: beside the machine
         # the joint move swept the held cup through its housing (10-60 N) and no via point avoided it.
         T_front = T_cup.copy()
@@ -296,6 +292,8 @@ def espresso_and_pitcher(cell: Cell, world: World, st: BrewState) -> ShotAndPitc
         q[:7] = ik_near(cell, world, st, "left", T_front @ world.grips.cup, q[:7])
         joint_move(cell, world, st, q, "bringing the cup in front of the espresso spout")
         line(cell, world, st, "left", T_cup @ world.grips.cup, "sliding the cup under the espresso spout")
+    else:
+        joint_move(cell, world, st, q, what, plan=direct)
     target = st.scenario.espresso_ml
     cell.espresso.pull_shot(target)
     pitcher = pick_pitcher(cell, world, st)
